@@ -1,0 +1,8 @@
+"""dlrhit-gym: the elastic-joint DLR/HIT Hand II in MuJoCo with the paper's Cartesian impedance controller."""
+
+from .friction import FrictionParams
+from .hand import Hand
+from .params import FINGERS, HandParams
+
+__all__ = ["FINGERS", "FrictionParams", "Hand", "HandParams"]
+__version__ = "0.1.0"

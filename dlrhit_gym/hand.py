@@ -1,0 +1,416 @@
+"""``Hand``: the simulated DLR/HIT Hand II under the paper's controller — the public API.
+
+>>> hand = Hand(scene="wall", fingers=("index",), seed=0)
+>>> hand.reset()
+>>> hand.set_target(hand.target + [0.0, 0.0, -0.005], stiffness=[[500, 500, 500]])
+>>> hand.run(0.5)
+>>> hand.tip_position(), hand.tip_force()
+
+Each control tick (default 5 kHz) runs, compiled and without Python: encoder quantization and
+torque-sensor noise → EKF velocity/friction observer (31)–(37) → Cartesian impedance law (22) on
+motor positions with gravity compensation ḡ(θ) and double-diagonalization damping → torque loop
+(7)–(9) with friction compensation → ``mj_step`` (see :mod:`dlrhit_gym._kernel`).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from . import _kernel
+from .friction import FrictionParams
+from .kinematics import L_INV, FingerChains, joint_compliance
+from .mjcf import SCENES, TIMESTEP
+from .model import HandIndex, load_model, validate_fingers
+from .observer import ekf_initial_state
+from .params import COUPLING, DISTAL_MAP, FINGERS, HandParams
+from .sensors import torque_noise
+
+OBSERVERS = ("ekf", "fd")
+PHYSICS_HZ = round(1.0 / TIMESTEP)
+_BAD_WARNINGS = (mujoco.mjtWarning.mjWARN_BADQACC, mujoco.mjtWarning.mjWARN_BADQVEL, mujoco.mjtWarning.mjWARN_BADQPOS)
+
+
+class SimulationUnstable(RuntimeError):
+    """The simulation diverged; the hand must be reset.  ``reason`` says how."""
+
+    def __init__(self, reason: str):
+        super().__init__(reason)
+        self.reason = reason
+
+
+@dataclass(frozen=True)
+class Surface:
+    """A planar contact surface: a point on it and its unit normal toward the fingers (world frame)."""
+
+    point: np.ndarray
+    normal: np.ndarray
+
+
+@dataclass(frozen=True)
+class Trace:
+    """Per-tick record of :meth:`Hand.run` (``record=True``); motor arrays are (T, n, 3)."""
+
+    time: np.ndarray  # (T,) s
+    tip: np.ndarray  # (T, n, 3) true fingertip pad
+    tip_theta: np.ndarray  # (T, n, 3) the controller's x(q̄(θ)) from encoder readings
+    target: np.ndarray  # (T, n, 3) filtered x_d
+    velocity: np.ndarray  # true motor velocity
+    velocity_estimate: np.ndarray
+    viscous_estimate: np.ndarray
+    coulomb_estimate: np.ndarray
+    motor_torque: np.ndarray
+    joint_torque: np.ndarray  # torque-sensor readings
+
+
+def _as_float_array(value, name: str, shape: tuple[int, ...]) -> np.ndarray:
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a numeric array of shape {shape}, got {value!r}") from None
+    if arr.shape != shape:
+        try:
+            arr = np.broadcast_to(arr, shape).copy()
+        except ValueError:
+            raise ValueError(f"{name} must have shape {shape} (or broadcast to it), got {arr.shape}") from None
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f"{name} must be finite, got {arr}")
+    return arr
+
+
+class Hand:
+    """The DLR/HIT Hand II with elastic differential transmissions under Cartesian impedance control.
+
+    Parameters
+    ----------
+    scene : "free" | "wall" | "table"
+    fingers : subset of ("thumb", "index", "middle", "ring", "little"); only these are simulated.
+    seed : seeds sensor noise (``reset(seed=...)`` re-seeds).
+    friction_compensation : add the observer's friction estimate to the motor torque.
+    observer : "ekf" (the paper's EKF) or "fd" (finite differences of the encoder, for comparison).
+    control_hz : controller rate; must divide the 5 kHz physics rate.
+    params : :class:`~dlrhit_gym.params.HandParams` (every physical number; override per instance).
+    perfect_sensors : no encoder quantization and no torque noise.
+    friction_params : the friction model the controller believes in (3 motors per finger, model
+        order) — e.g. identified by :func:`dlrhit_gym.friction.identify`; default: the nominal values.
+    """
+
+    def __init__(
+        self,
+        scene: str = "free",
+        fingers=FINGERS,
+        seed: int | None = None,
+        friction_compensation: bool = True,
+        observer: str = "ekf",
+        control_hz: float | None = None,
+        params: HandParams | None = None,
+        perfect_sensors: bool | None = None,
+        friction_params: list[FrictionParams] | None = None,
+    ):
+        if scene not in SCENES:
+            raise ValueError(f"scene must be one of {SCENES}, got {scene!r}")
+        if observer not in OBSERVERS:
+            raise ValueError(f"observer must be one of {OBSERVERS}, got {observer!r}")
+        params = params or HandParams()
+        if perfect_sensors is not None:
+            params = dataclasses.replace(params, sensors=dataclasses.replace(params.sensors, perfect=perfect_sensors))
+        control_hz = float(params.controller.control_hz if control_hz is None else control_hz)
+        n_sub = PHYSICS_HZ / control_hz if control_hz > 0 else 0.0
+        if control_hz <= 0 or abs(n_sub - round(n_sub)) > 1e-9:
+            valid = [PHYSICS_HZ // k for k in (1, 2, 4, 5, 10, 20) if PHYSICS_HZ % k == 0]
+            raise ValueError(f"control_hz must divide the physics rate {PHYSICS_HZ} Hz, e.g. {valid}; got {control_hz}")
+        self.scene = scene
+        self.fingers = validate_fingers(fingers)
+        self.params = params
+        self.observer = observer
+        self.friction_compensation = bool(friction_compensation)
+        self.control_hz = control_hz
+        self.n_sub = int(round(n_sub))
+        self.dt = 1.0 / control_hz
+        self.model = load_model(scene, self.fingers, params)
+        self.data = mujoco.MjData(self.model)
+        self.index = HandIndex.build(self.model, self.fingers)
+        self.chains = FingerChains.from_model(self.model, self.index)
+        n = len(self.fingers)
+        self.n = n
+        d = params.drive
+        self._k_ctrl = np.tile(np.asarray(d.stiffness, float), n)
+        self._compliance = np.array([joint_compliance(d.stiffness)] * n)
+        self._b_motor = np.tile(np.asarray(d.inertia, float), n)
+        self._b_scaled = params.controller.inertia_scale * self._b_motor
+        if friction_params is None:
+            friction_params = [FrictionParams(d.inertia[m], d.viscous[m], d.coulomb[m]) for m in range(3)] * n
+        if len(friction_params) != 3 * n:
+            raise ValueError(f"friction_params must hold {3 * n} FrictionParams (3 per finger), got {len(friction_params)}")
+        self._fric_fixed = np.array([[fp.viscous, fp.coulomb] for fp in friction_params], float)
+        self._surface_mocap = self.model.body("surface").mocapid[0] if scene != "free" else -1
+        self._rng = np.random.default_rng(seed)
+        self._seed = seed
+        self.surface: Surface | None = None
+        self.reset(seed)
+
+    # ------------------------------------------------------------------ reset and state
+    def reset(self, seed: int | None = None, posture: np.ndarray | None = None) -> None:
+        """Rest at the mid-range posture (or ``posture`` (n,3): abduction, flexion, middle [rad]).
+
+        The motors are placed where the springs hold the links against gravity, the controller's
+        target is the current fingertip position and the surface (if any) is placed at the fingertips.
+        """
+        if seed is not None:
+            self._rng = np.random.default_rng(seed)
+        m, d, ix, n = self.model, self.data, self.index, self.n
+        ps = self.params.posture
+        if posture is None:
+            q3 = np.array([ps.reset[f] for f in self.fingers])
+        else:
+            q3 = _as_float_array(posture, "posture", (n, 3))
+        mujoco.mj_resetData(m, d)
+        k_plant = m.tendon_stiffness[ix.tendon]
+        theta = np.empty((n, 3))
+        for f in range(n):
+            q4 = DISTAL_MAP @ q3[f]
+            d.qpos[ix.link_qpos[f]] = q4
+            g3 = DISTAL_MAP.T @ self.chains.holding_torque(f, q4)
+            # statics: Lᵀ K (θ − L q) = Sᵀ g(q)
+            theta[f] = COUPLING @ q3[f] + np.linalg.solve(COUPLING.T, g3) / k_plant[f]
+            d.qpos[ix.motor_qpos[f]] = theta[f]
+        mujoco.mj_forward(m, d)
+        th = theta.ravel()
+        fr = self._fric_fixed
+        self._ekf_x, self._ekf_P = ekf_initial_state(th, fr[:, 0], fr[:, 1])
+        self._theta_prev = th.copy()
+        self._vel_est = np.zeros(3 * n)
+        self._tau_s = (self._k_ctrl * (th - (q3 @ COUPLING.T).ravel()))
+        self._tau_m_last = self._tau_s.copy()
+        self._qbar = np.array([self.chains.equilibrium(f, theta[f], self._k_ctrl[3 * f:3 * f + 3]) for f in range(n)])
+        self._gq = np.array([self.chains.holding_torque(f, DISTAL_MAP @ self._qbar[f]) for f in range(n)])
+        self._x_theta = np.array([self.chains.tip_position(f, DISTAL_MAP @ self._qbar[f]) for f in range(n)])
+        c = self.params.controller
+        self._xd_cmd = self._x_theta.copy()
+        self._xd = self._x_theta.copy()
+        self._K_cmd = np.tile(np.eye(3) * c.stiffness, (n, 1, 1))
+        self._Kx = self._K_cmd.copy()
+        self._xi_cmd = np.full((n, 3), c.damping_ratio)
+        self._xi = self._xi_cmd.copy()
+        self._mode = _kernel.MODE_IMPEDANCE
+        self._pos_cmd = theta.copy()
+        self._kp = np.zeros((n, 3))
+        self._kd = np.zeros((n, 3))
+        self._torque_cmd = np.zeros((n, 3))
+        self._ext_force = np.zeros((n, 3))
+        self._warnings = self._warning_count()
+        self.unstable_reason: str | None = None
+        if self.scene != "free":
+            self._place_default_surface()
+
+    def _place_default_surface(self) -> None:
+        ps = self.params.posture
+        tips = self.tip_position()
+        if self.scene == "wall":
+            # facing the pad of the first finger (index for the paper's single-finger experiments)
+            f = self.fingers.index("index") if "index" in self.fingers else 0
+            pad = self.data.xmat[self.index.distal_body[f]].reshape(3, 3)[:, 1]
+            self.set_surface(tips[f] + ps.wall_distance * pad, -pad)
+        else:
+            low = tips[:, 2].min() - self.params.geometry.tip_radius
+            self.set_surface([tips[:, 0].mean(), tips[:, 1].mean(), low - ps.table_gap], [0.0, 0.0, 1.0])
+
+    def set_surface(self, point, normal) -> None:
+        """Move the scene's surface so that it passes through ``point`` with unit ``normal`` (world)."""
+        if self._surface_mocap < 0:
+            raise ValueError(f"scene {self.scene!r} has no surface; use scene 'wall' or 'table'")
+        point = _as_float_array(point, "point", (3,))
+        normal = _as_float_array(normal, "normal", (3,))
+        if np.linalg.norm(normal) < 1e-9:
+            raise ValueError("normal must be a non-zero vector")
+        normal = normal / np.linalg.norm(normal)
+        quat = np.empty(4)
+        mujoco.mju_quatZ2Vec(quat, normal)
+        self.data.mocap_pos[self._surface_mocap] = point
+        self.data.mocap_quat[self._surface_mocap] = quat
+        mujoco.mj_forward(self.model, self.data)
+        self.surface = Surface(point.copy(), normal.copy())
+
+    # ------------------------------------------------------------------ commands
+    @property
+    def target(self) -> np.ndarray:
+        """The commanded virtual equilibrium x_d (n,3), world frame [m]."""
+        return self._xd_cmd.copy()
+
+    @property
+    def stiffness(self) -> np.ndarray:
+        """The commanded Cartesian stiffness K_x (n,3,3) [N/m]."""
+        return self._K_cmd.copy()
+
+    @property
+    def damping_ratio(self) -> np.ndarray:
+        """The commanded damping ratios ξ (n,3)."""
+        return self._xi_cmd.copy()
+
+    def set_target(self, x_d, stiffness=None, damping_ratio=None) -> None:
+        """Impedance mode: virtual equilibrium ``x_d`` (n,3) [m], ``stiffness`` (n,3) diagonal or (n,3,3)
+        SPD [N/m], ``damping_ratio`` scalar, (n,) or (n,3).  Changes pass the in-loop first-order filter."""
+        n = self.n
+        xd = _as_float_array(x_d, "x_d", (n, 3))
+        if stiffness is not None:
+            k = np.asarray(stiffness, dtype=float)
+            if k.shape in ((3,), (n, 3)) or k.ndim == 0:
+                K = np.einsum("fi,ij->fij", _as_float_array(k, "stiffness", (n, 3)), np.eye(3))
+            else:
+                K = _as_float_array(k, "stiffness", (n, 3, 3))
+            if not np.allclose(K, np.swapaxes(K, 1, 2)) or np.any(np.linalg.eigvalsh(K) <= 0):
+                raise ValueError("stiffness must be symmetric positive definite (diagonal entries > 0)")
+            self._K_cmd = K
+        if damping_ratio is not None:
+            xi = np.asarray(damping_ratio, dtype=float)
+            if xi.ndim == 1 and xi.shape == (n,):
+                xi = xi[:, None]
+            xi = _as_float_array(xi, "damping_ratio", (n, 3))
+            if np.any(xi <= 0):
+                raise ValueError(f"damping_ratio must be > 0, got {xi}")
+            self._xi_cmd = xi
+        self._xd_cmd = xd
+        self._mode = _kernel.MODE_IMPEDANCE
+
+    def set_motor_position_target(self, theta_d, kp, kd) -> None:
+        """Joint-position mode: PD on motor positions (n,3) [rad] with gains [N·m/rad], [N·m·s/rad],
+        gravity compensation and the same torque loop — for comparisons with impedance control."""
+        n = self.n
+        self._pos_cmd = _as_float_array(theta_d, "theta_d", (n, 3))
+        self._kp = _as_float_array(kp, "kp", (n, 3))
+        self._kd = _as_float_array(kd, "kd", (n, 3))
+        self._mode = _kernel.MODE_JOINT_POSITION
+
+    def set_motor_torque(self, torque) -> None:
+        """Motor-torque mode: τ_m (n,3) [N·m] straight to the motors (clipped to their limits)."""
+        self._torque_cmd = _as_float_array(torque, "torque", (self.n, 3))
+        self._mode = _kernel.MODE_MOTOR_TORQUE
+
+    # ------------------------------------------------------------------ simulation
+    def run(self, duration: float, record: bool = False) -> Trace | None:
+        """Advance ``duration`` simulated seconds; with ``record`` return a per-tick :class:`Trace`.
+
+        Raises :class:`SimulationUnstable` if the simulation diverges (reset the hand afterwards).
+        """
+        if self.unstable_reason is not None:
+            raise SimulationUnstable(f"simulation is unstable ({self.unstable_reason}); call reset()")
+        try:
+            duration = float(duration)
+        except (TypeError, ValueError):
+            raise ValueError(f"duration must be a number of seconds, got {duration!r}") from None
+        if not np.isfinite(duration) or duration < 0:
+            raise ValueError(f"duration must be finite and >= 0, got {duration}")
+        n_ticks = int(round(duration * self.control_hz))
+        if n_ticks == 0:
+            return None
+        m, d, ix, ch, p = self.model, self.data, self.index, self.chains, self.params
+        s, o, c = p.sensors, p.observer, p.controller
+        noise = torque_noise(self._rng, n_ticks, (3 * self.n,), 0.0 if s.perfect else s.torque_noise)
+        res = 0.0 if s.perfect else s.encoder_resolution
+        r_meas = np.array([max(res * res / 12.0, 1e-14), max((0.0 if s.perfect else s.torque_noise) ** 2, 1e-10)])
+        q_proc = np.array([0.0, o.velocity_process, o.torque_process, o.viscous_process, o.coulomb_process])
+        tc = c.target_time_constant
+        alpha = 1.0 if tc <= 0 else self.dt / (tc + self.dt)
+        n_log = n_ticks if record else 0
+        log_motor = np.zeros((n_log, 3 * self.n, 6))
+        log_finger = np.zeros((n_log, self.n, 3, 3))
+        k_plant = m.tendon_stiffness[ix.tendon].ravel()
+        lo, hi = m.actuator_ctrlrange[ix.actuator.ravel()].T
+        t0 = d.time
+        status, done = _kernel.run_ticks(
+            n_ticks, self.n_sub, self.dt, m._address, d._address, d.qpos, d.qvel, d.ctrl, d.xfrc_applied,
+            d.site_xpos, d.xipos,
+            ix.motor_qpos, ix.link_qpos, ix.link_dof, ix.motor_dof, ix.actuator, ix.tip_site, ix.distal_body,
+            ch.base_pos, ch.base_rot, ch.off, ch.axes, ch.com, ch.mass, ch.inertia, ch.tip, ch.gravity,
+            COUPLING, L_INV,
+            self._compliance, self._b_motor, self._b_scaled, np.ascontiguousarray(lo), np.ascontiguousarray(hi),
+            c.singularity_damping,
+            np.ascontiguousarray(k_plant), res, noise,
+            self.observer == "ekf", self._ekf_x, self._ekf_P, q_proc, r_meas, o.sign_band, self._theta_prev,
+            self._fric_fixed, self.friction_compensation,
+            self._mode, self._xd_cmd, self._K_cmd, self._xi_cmd, self._xd, self._Kx, self._xi, alpha,
+            c.max_target_rate * self.dt, self._qbar, self._gq, self._pos_cmd, self._kp, self._kd, self._torque_cmd,
+            self._ext_force, bool(np.any(self._ext_force)),
+            self._vel_est, self._tau_m_last, self._tau_s, self._x_theta, 1 if record else 0, log_motor, log_finger,
+        )
+        mujoco.mj_forward(m, d)
+        if status != _kernel.STATUS_OK:
+            self.unstable_reason = f"joint velocity above {_kernel.VELOCITY_LIMIT:g} rad/s or not finite"
+        elif self._warning_count() != self._warnings:
+            self.unstable_reason = "MuJoCo reported bad qpos/qvel/qacc and reset the state"
+        if self.unstable_reason is not None:
+            raise SimulationUnstable(self.unstable_reason)
+        if not record:
+            return None
+        t = t0 + self.dt * np.arange(1, done + 1)
+        lm = log_motor[:done].reshape(done, self.n, 3, 6)
+        lf = log_finger[:done]
+        return Trace(t, lf[:, :, 0], lf[:, :, 1], lf[:, :, 2], *(lm[..., k] for k in range(6)))
+
+    def apply_tip_force(self, force, duration: float, record: bool = False) -> Trace | None:
+        """Advance ``duration`` seconds with an external force (n,3) [N] at the fingertip pads."""
+        self._ext_force = _as_float_array(force, "force", (self.n, 3))
+        try:
+            return self.run(duration, record=record)
+        finally:
+            self._ext_force = np.zeros((self.n, 3))
+            self.data.xfrc_applied[self.index.distal_body] = 0.0
+
+    def _warning_count(self) -> int:
+        return int(sum(self.data.warning[w].number for w in _BAD_WARNINGS))
+
+    # ------------------------------------------------------------------ measurements
+    def tip_position(self) -> np.ndarray:
+        """TRUE link-side fingertip pad positions (n,3), world frame [m]."""
+        return self.data.site_xpos[self.index.tip_site].copy()
+
+    def tip_force(self) -> np.ndarray:
+        """TRUE net contact force on each fingertip (n,3), world frame [N] (acting on the finger)."""
+        m, d = self.model, self.data
+        out = np.zeros((self.n, 3))
+        f6 = np.zeros(6)
+        for k in range(d.ncon):
+            con = d.contact[k]
+            for f, g in enumerate(self.index.tip_geom):
+                if g in (con.geom1, con.geom2):
+                    mujoco.mj_contactForce(m, d, k, f6)
+                    fw = con.frame.reshape(3, 3).T @ f6[:3]  # force of geom1 on geom2, world
+                    out[f] += fw if g == con.geom2 else -fw
+        return out
+
+    @property
+    def time(self) -> float:
+        return float(self.data.time)
+
+    def motor_positions(self) -> np.ndarray:
+        """TRUE motor positions θ (n,3) [rad] (link side of the gear)."""
+        return self.data.qpos[self.index.motor_qpos].copy()
+
+    def joint_positions(self) -> np.ndarray:
+        """TRUE link joint positions (n,4): abduction, flexion, middle, distal [rad]."""
+        return self.data.qpos[self.index.link_qpos].copy()
+
+    def encoder_positions(self) -> np.ndarray:
+        """Encoder readings of the motor positions (n,3) at the last tick [rad]."""
+        return self._theta_prev.reshape(self.n, 3).copy()
+
+    def joint_torques(self) -> np.ndarray:
+        """Torque-sensor readings τ_s = K (θ − L q) (n,3) at the last tick [N·m], motor coordinates."""
+        return self._tau_s.reshape(self.n, 3).copy()
+
+    def velocity_estimate(self) -> np.ndarray:
+        """The observer's motor velocities (n,3) [rad/s]."""
+        return self._vel_est.reshape(self.n, 3).copy()
+
+    def friction_estimate(self) -> np.ndarray:
+        """The friction the compensation uses (n,3,2): viscous b [N·m·s/rad] and Coulomb c [N·m]."""
+        if self.observer == "ekf":
+            return self._ekf_x[:, 3:5].reshape(self.n, 3, 2).copy()
+        return self._fric_fixed.reshape(self.n, 3, 2).copy()
+
+    def controller_tip_position(self) -> np.ndarray:
+        """The controller's fingertip x(q̄(θ)) (n,3) from the encoders at the last tick [m]."""
+        return self._x_theta.copy()

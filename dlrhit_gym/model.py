@@ -1,0 +1,116 @@
+"""Loads a scene from ``assets/`` into an ``MjModel`` for a subset of fingers, and maps indices.
+
+The plant knows nothing of the controller: this module only writes the drive-train parameters of
+:class:`~dlrhit_gym.params.DriveParams` into the model and records where each finger's joints,
+motors, actuators, sites and geoms live.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from importlib import resources
+
+import mujoco
+import numpy as np
+
+from .mjcf import LINK_JOINTS, MOTORS, SCENES
+from .params import FINGERS, HandParams
+
+
+def validate_fingers(fingers) -> tuple[str, ...]:
+    """Check a finger subset; returns it in model order."""
+    if isinstance(fingers, str):
+        fingers = (fingers,)
+    try:
+        names = tuple(fingers)
+    except TypeError:
+        raise ValueError(f"fingers must be a sequence of names from {FINGERS}, got {fingers!r}") from None
+    bad = [f for f in names if f not in FINGERS]
+    if bad or not names or len(set(names)) != len(names):
+        raise ValueError(f"fingers must be a non-empty subset of {FINGERS} without repeats, got {fingers!r}")
+    return tuple(f for f in FINGERS if f in names)
+
+
+def _remove_finger(spec: mujoco.MjSpec, f: str) -> None:
+    for sensor in list(spec.sensors):
+        if sensor.name.startswith(f + "_"):
+            spec.delete(sensor)
+    for group in (spec.actuators, spec.equalities, spec.tendons, spec.excludes):
+        for element in list(group):
+            if element.name.startswith(f + "_"):
+                spec.delete(element)
+    spec.delete(spec.body(f"{f}_proximal"))
+    for mot in MOTORS:
+        spec.delete(spec.body(f"{f}_rotor_{mot}"))
+    if f == "thumb":
+        spec.delete(spec.geom("thumb_mount"))
+
+
+def load_model(scene: str, fingers: tuple[str, ...], params: HandParams) -> mujoco.MjModel:
+    """Compile ``assets/scene_<scene>.xml`` with only ``fingers`` and ``params.drive`` written in."""
+    if scene not in SCENES:
+        raise ValueError(f"scene must be one of {SCENES}, got {scene!r}")
+    with resources.as_file(resources.files("dlrhit_gym.assets") / f"scene_{scene}.xml") as path:
+        spec = mujoco.MjSpec.from_file(str(path))
+    for f in FINGERS:
+        if f not in fingers:
+            _remove_finger(spec, f)
+    model = spec.compile()
+    apply_drive(model, fingers, params)
+    return model
+
+
+def apply_drive(model: mujoco.MjModel, fingers: tuple[str, ...], params: HandParams) -> None:
+    """Write K, B, β, α and the torque limits of ``params.drive`` into a compiled model."""
+    d = params.drive
+    for f in fingers:
+        for m, mot in enumerate(MOTORS):
+            dof = model.jnt_dofadr[model.joint(f"{f}_motor_{mot}").id]
+            model.dof_armature[dof] = d.inertia[m]
+            model.dof_damping[dof] = d.viscous[m]
+            model.dof_frictionloss[dof] = d.coulomb[m]
+            model.tendon_stiffness[model.tendon(f"{f}_spring_{mot}").id] = d.stiffness[m]
+            a = model.actuator(f"{f}_motor_{mot}").id
+            model.actuator_ctrlrange[a] = (-d.torque_limit[m], d.torque_limit[m])
+        for j in LINK_JOINTS:
+            model.dof_damping[model.jnt_dofadr[model.joint(f"{f}_{j}").id]] = d.link_damping
+
+
+@dataclass(frozen=True)
+class HandIndex:
+    """Where each selected finger lives in the model; arrays are (n_fingers, ...)."""
+
+    fingers: tuple[str, ...]
+    link_qpos: np.ndarray  # (n, 4) qpos addresses of abduction, flexion, middle, distal
+    link_dof: np.ndarray  # (n, 4)
+    motor_qpos: np.ndarray  # (n, 3) qpos addresses of the rotors, rows of L order
+    motor_dof: np.ndarray  # (n, 3)
+    actuator: np.ndarray  # (n, 3)
+    tendon: np.ndarray  # (n, 3)
+    tip_site: np.ndarray  # (n,)
+    tip_geom: np.ndarray  # (n,)
+    distal_body: np.ndarray  # (n,)
+    link_body: np.ndarray  # (n, 3) proximal, medial, distal
+
+    @classmethod
+    def build(cls, model: mujoco.MjModel, fingers: tuple[str, ...]) -> HandIndex:
+        def jnt(name):
+            return model.joint(name).id
+
+        link = np.array([[jnt(f"{f}_{j}") for j in LINK_JOINTS] for f in fingers])
+        motor = np.array([[jnt(f"{f}_motor_{m}") for m in MOTORS] for f in fingers])
+        return cls(
+            fingers=fingers,
+            link_qpos=model.jnt_qposadr[link],
+            link_dof=model.jnt_dofadr[link],
+            motor_qpos=model.jnt_qposadr[motor],
+            motor_dof=model.jnt_dofadr[motor],
+            actuator=np.array([[model.actuator(f"{f}_motor_{m}").id for m in MOTORS] for f in fingers]),
+            tendon=np.array([[model.tendon(f"{f}_spring_{m}").id for m in MOTORS] for f in fingers]),
+            tip_site=np.array([model.site(f"{f}_tip").id for f in fingers]),
+            tip_geom=np.array([model.geom(f"{f}_tip").id for f in fingers]),
+            distal_body=np.array([model.body(f"{f}_distal").id for f in fingers]),
+            link_body=np.array(
+                [[model.body(f"{f}_{b}").id for b in ("proximal", "medial", "distal")] for f in fingers]
+            ),
+        )

@@ -1,0 +1,195 @@
+"""Every physical number of the simulated DLR/HIT Hand II, in one place.
+
+Each value carries its provenance in a comment:
+
+* ``[S]`` stated by a primary source (Liu et al., IROS 2008; the public DH/dynamics sheet
+  "DHparamters-dynamics-HIThandII.pdf"; the seed paper in ``shared/paper``),
+* ``[M]`` taken from a public model file,
+* ``[E]`` an **estimate** (no published number; swept by the gain benchmarks).
+
+Geometry (kinematics, base poses, limits, inertias) is baked into ``assets/hand.xml`` by
+:mod:`dlrhit_gym.mjcf`; a test checks that the shipped file matches these numbers.  Drive-train,
+sensor and controller numbers are written into the compiled model per :class:`~dlrhit_gym.Hand`
+instance, so they can be overridden with ``dataclasses.replace``.
+
+Frames.  Hand base frame: ``z`` along the fingers, ``+y`` toward the thumb, ``+x`` the palmar side.
+Each finger module frame ``F`` (DH frame 0): ``x_F`` along the straight finger, ``z_F`` the abduction
+axis; flexion turns about ``-y_F`` and moves the fingertip toward ``z_F`` (the palm side).
+Link bodies: ``x`` along the link, ``z`` the flexion axis, ``y`` toward the pad.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+FINGERS: tuple[str, ...] = ("thumb", "index", "middle", "ring", "little")
+"""Finger names in model order."""
+
+GRAVITY = 9.81  # m/s², standard gravity
+
+
+@dataclass(frozen=True)
+class FingerGeometry:
+    """Kinematics and CAD inertia of one finger module (all five modules are identical) [S]."""
+
+    proximal_length: float = 0.055  # m, DH row 2 a [S]
+    medial_length: float = 0.025  # m, DH row 3 a [S]
+    distal_length: float = 0.025  # m, DH row 4 d [S]
+    # Fingertip pad point in the distal link frame: 25 mm along the link, 7 mm toward the pad [M]
+    tip_offset: tuple[float, float, float] = (0.025, 0.007, 0.0)
+    # Joint limits, rad: DH sheet [S]; distal follows middle
+    abduction_range: tuple[float, float] = (np.deg2rad(-15.0), np.deg2rad(15.0))
+    flexion_range: tuple[float, float] = (np.deg2rad(5.0), np.deg2rad(85.0))
+    middle_range: tuple[float, float] = (np.deg2rad(5.0), np.deg2rad(65.0))
+    # CAD link inertia [S]: mass kg, COM m in the link frame, principal inertia kg·m² at the COM.
+    # Mapping the sheet's DH link axes onto this model's link frames (x along the link, smallest
+    # principal moment about the long axis) is an assumption [E].
+    proximal_mass: float = 0.04437
+    proximal_com: tuple[float, float, float] = (0.03016, -0.00101, 0.00051)
+    proximal_inertia: tuple[float, float, float] = (4.44e-6, 8.71e-6, 10.12e-6)
+    medial_mass: float = 0.02711
+    medial_com: tuple[float, float, float] = (0.00573, -0.00162, -0.00116)
+    medial_inertia: tuple[float, float, float] = (2.16e-6, 3.31e-6, 3.47e-6)
+    distal_mass: float = 0.01818
+    distal_com: tuple[float, float, float] = (0.00610, -0.00177, 0.00083)
+    distal_inertia: tuple[float, float, float] = (0.74e-6, 1.85e-6, 1.93e-6)
+    # Collision capsule radii, m [E] (a finger module is about 20 mm wide)
+    link_radius: float = 0.009
+    tip_radius: float = 0.007  # puts the pad point of `tip_offset` on the distal capsule's surface
+
+
+def _splay(deg: float) -> tuple[tuple[float, ...], ...]:
+    """Finger frame of a long finger: splay about the hand x axis, fanning away from the middle finger.
+
+    The sign convention of the sheet's splay angles (index +5°, little −10°) is an assumption [E]:
+    positive splay turns the finger toward +y (the thumb side).
+    """
+    a = np.deg2rad(deg)
+    # base orientation: x_F -> hand z, y_F -> -hand y, z_F -> hand x (abduction about the palm normal)
+    r0 = np.array([[0.0, 0.0, 1.0], [0.0, -1.0, 0.0], [1.0, 0.0, 0.0]])
+    rx = np.array([[1.0, 0.0, 0.0], [0.0, np.cos(a), np.sin(a)], [0.0, -np.sin(a), np.cos(a)]])  # R_x(-a)
+    return tuple(tuple(row) for row in (rx @ r0))
+
+
+@dataclass(frozen=True)
+class HandLayout:
+    """Finger base poses in the hand base frame [S] (DH sheet; positions in m)."""
+
+    base_position: dict[str, tuple[float, float, float]] = field(
+        default_factory=lambda: {
+            "thumb": (0.06257, 0.04454, 0.08004),
+            "index": (-0.00253, 0.03680, 0.10874),
+            "middle": (-0.00370, 0.01000, 0.11904),
+            "ring": (-0.00253, -0.01680, 0.11404),
+            "little": (0.00097, -0.04340, 0.09504),
+        }
+    )
+    base_rotation: dict[str, tuple[tuple[float, ...], ...]] = field(
+        default_factory=lambda: {
+            # thumb rotation matrix as published [S]; read as the finger frame F in hand coordinates
+            "thumb": (
+                (0.429051, -0.571047, -0.699872),
+                (0.187173, 0.814200, -0.549586),
+                (0.883675, 0.104803, 0.456218),
+            ),
+            "index": _splay(5.0),
+            "middle": _splay(0.0),
+            "ring": _splay(-5.0),
+            "little": _splay(-10.0),
+        }
+    )
+    # Where the hand base sits in the world: palm facing down (-z world), fingers along +x world [E]
+    world_position: tuple[float, float, float] = (0.0, 0.0, 0.20)
+    world_quat: tuple[float, float, float, float] = (np.sqrt(0.5), 0.0, np.sqrt(0.5), 0.0)
+    palm_mass: float = 0.5  # kg [E]: no palm mass is published (hand total about 1.5 kg [S])
+    palm_half_size: tuple[float, float, float] = (0.015, 0.05, 0.0575)  # m, 30 x 100 x 115 mm hull [M]
+
+
+@dataclass(frozen=True)
+class DriveParams:
+    """Elastic differential transmission and motors, per motor coordinate [E] (none is published).
+
+    Motor coordinates are ordered ``(middle, base_a, base_b)``: the coupling matrix (3) reads
+    ``θ = L q`` with ``q = (abduction, flexion, middle)`` and
+    ``L = [[0, 0, 1], [-1, 1, 0], [1, 1, 0]]`` — the paper's matrix with its joint columns in the
+    kinematic order (the paper lists them middle, flexion, abduction).
+    """
+
+    stiffness: tuple[float, float, float] = (30.0, 30.0, 30.0)  # N·m/rad, K [E] (range 10–100)
+    inertia: tuple[float, float, float] = (4e-3, 4e-3, 4e-3)  # kg·m², reflected B = N²J [E] (1e-3–2e-2)
+    viscous: tuple[float, float, float] = (3e-3, 3e-3, 3e-3)  # N·m·s/rad, β [E] (1e-3–1e-2)
+    coulomb: tuple[float, float, float] = (0.04, 0.04, 0.04)  # N·m, α [E] (0.02–0.1)
+    torque_limit: tuple[float, float, float] = (0.6, 1.2, 1.2)  # N·m, motor-side limit [M, guess]
+    link_damping: float = 2e-4  # N·m·s/rad on each link joint (bearing losses) [E]
+    rotor_mass: float = 1e-3  # kg, MuJoCo rotor body; its inertia is carried by `armature` = B
+
+
+COUPLING = np.array([[0.0, 0.0, 1.0], [-1.0, 1.0, 0.0], [1.0, 1.0, 0.0]])
+"""L of (3) with joint columns (abduction, flexion, middle) and motor rows (middle, base_a, base_b)."""
+
+DISTAL_MAP = np.array([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [0.0, 0.0, 1.0]])
+"""S: the 3 independent joint coordinates onto the 4 joints (distal = middle, 1:1 coupling [S])."""
+
+
+@dataclass(frozen=True)
+class SensorParams:
+    """Motor encoders and joint torque sensors."""
+
+    encoder_resolution: float = 2.0e-5  # rad per count on the link side of the gear [E]
+    torque_noise: float = 2.0e-3  # N·m standard deviation of the joint torque sensor [E]
+    perfect: bool = False  # True: no quantization and no noise
+
+
+@dataclass(frozen=True)
+class ObserverParams:
+    """EKF (31)–(37) tuning [E]: per-motor state (θ, θ̇, τ, b, c)."""
+
+    velocity_process: float = 2e2  # (rad/s)²/s, model error on θ̇
+    torque_process: float = 1e3  # (N·m)²/s, random walk of the drive torque state
+    viscous_process: float = 1e-7  # (N·m·s/rad)²/s, random walk of b
+    coulomb_process: float = 1e-5  # (N·m)²/s, random walk of c
+    sign_band: float = 0.05  # rad/s, "limit" of the smoothed sign (36)
+
+
+@dataclass(frozen=True)
+class ControllerParams:
+    """Defaults of the impedance controller [E] (the paper's experiments: 100–1000 N/m, ξ ≈ 0.7)."""
+
+    control_hz: float = 5000.0  # [S] 200 µs cycle
+    stiffness: float = 500.0  # N/m, Cartesian K_x, each axis
+    damping_ratio: float = 0.7  # ξ of the double-diagonalization design [S]
+    inertia_scale: float = 0.2  # B_θ / B of the torque loop (7)–(9)
+    singularity_damping: float = 1e-3  # relative damped-least-squares term regularizing Λ near a stretched finger
+    target_time_constant: float = 0.005  # s, first-order filter on x_d and K_x inside the 5 kHz loop
+    max_target_rate: float = 0.5  # m/s, rate limit on the filtered x_d
+
+
+@dataclass(frozen=True)
+class ScenePosture:
+    """Reset posture and scene placement [E] (chosen, not published)."""
+
+    # Mid-range posture (abduction, flexion, middle) [rad]: every fingertip can move several mm in any
+    # direction from here.  The thumb is held nearly open and abducted away from the palm, where it
+    # keeps about 10 mm of clearance from the other fingers.
+    reset: dict[str, tuple[float, float, float]] = field(
+        default_factory=lambda: {
+            f: tuple(np.deg2rad((-10.0, 10.0, 10.0) if f == "thumb" else (0.0, 30.0, 25.0))) for f in FINGERS
+        }
+    )
+    wall_distance: float = 0.011  # m, the paper's Fig. 3 contact offset Δx [S]
+    table_gap: float = 0.03  # m between the lowest fingertip at reset and the table top
+
+
+@dataclass(frozen=True)
+class HandParams:
+    """All parameters of one simulated hand; override with ``dataclasses.replace``."""
+
+    geometry: FingerGeometry = field(default_factory=FingerGeometry)
+    layout: HandLayout = field(default_factory=HandLayout)
+    drive: DriveParams = field(default_factory=DriveParams)
+    sensors: SensorParams = field(default_factory=SensorParams)
+    observer: ObserverParams = field(default_factory=ObserverParams)
+    controller: ControllerParams = field(default_factory=ControllerParams)
+    posture: ScenePosture = field(default_factory=ScenePosture)
