@@ -140,7 +140,6 @@ class Hand:
         self._k_ctrl = np.tile(np.asarray(d.stiffness, float), n)
         self._compliance = np.array([joint_compliance(d.stiffness)] * n)
         self._b_motor = np.tile(np.asarray(d.inertia, float), n)
-        self._b_scaled = params.controller.inertia_scale * self._b_motor
         if friction_params is None:
             friction_params = [FrictionParams(d.inertia[m], d.viscous[m], d.coulomb[m]) for m in range(3)] * n
         if len(friction_params) != 3 * n:
@@ -326,7 +325,7 @@ class Hand:
             ix.motor_qpos, ix.link_qpos, ix.link_dof, ix.motor_dof, ix.actuator, ix.tip_site, ix.distal_body,
             ch.base_pos, ch.base_rot, ch.off, ch.axes, ch.com, ch.mass, ch.inertia, ch.tip, ch.gravity,
             COUPLING, L_INV,
-            self._compliance, self._b_motor, self._b_scaled, np.ascontiguousarray(lo), np.ascontiguousarray(hi),
+            self._compliance, self._b_motor, c.inertia_scale * self._b_motor, np.ascontiguousarray(lo), np.ascontiguousarray(hi),
             c.singularity_damping,
             np.ascontiguousarray(k_plant), res, noise,
             self.observer == "ekf", self._ekf_x, self._ekf_P, q_proc, r_meas, o.sign_band, self._theta_prev,
@@ -414,3 +413,15 @@ class Hand:
     def controller_tip_position(self) -> np.ndarray:
         """The controller's fingertip x(q̄(θ)) (n,3) from the encoders at the last tick [m]."""
         return self._x_theta.copy()
+
+    def estimated_tip_force(self) -> np.ndarray:
+        """Contact force on each fingertip (n,3) [N] estimated from sensors alone (quasi-static):
+        the links balance ``Lᵀ τ_s + J_qᵀ F = g``, so ``F = J_θ(q̄)⁻ᵀ (ḡ(θ) − τ_s)``."""
+        out = np.empty((self.n, 3))
+        tau_s = self.joint_torques()
+        for f in range(self.n):
+            q4 = DISTAL_MAP @ self._qbar[f]
+            J_theta = self.chains.tip_jacobian(f, q4) @ DISTAL_MAP @ L_INV
+            g_bar = L_INV.T @ (DISTAL_MAP.T @ self.chains.holding_torque(f, q4))
+            out[f] = np.linalg.lstsq(J_theta.T, g_bar - tau_s[f], rcond=1e-6)[0]
+        return out
