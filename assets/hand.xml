@@ -16,7 +16,9 @@
         <geom type="capsule" rgba="0.35 0.35 0.4 1"/>
       </default>
       <default class="rotor">
-        <joint type="hinge" axis="0 0 1" limited="false"/>
+        <!-- solreffriction at 2 timesteps: MuJoCo's dry friction is a soft constraint; at the default
+             0.02 s it acts like a damper below about 0.5 rad/s instead of Coulomb friction -->
+        <joint type="hinge" axis="0 0 1" limited="false" solreffriction="0.0004 1"/>
       </default>
       <default class="palm">
         <geom type="box" rgba="0.3 0.3 0.35 1"/>

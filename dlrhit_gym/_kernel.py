@@ -15,7 +15,7 @@ import mujoco
 import numpy as np
 from numba import njit, types
 
-from .friction import smoothed_sign
+from .friction import friction_torque
 from .impedance import cartesian_inertia, double_diagonalization, impedance_torque, torque_loop
 from .kinematics import finger_fk, fold_distal, gravity_equilibrium_step, link_dynamics, point_jacobian
 from .linalg3 import matmul, matTvec
@@ -108,7 +108,7 @@ def run_ticks(n_ticks, n_sub, dt, mp, dp, qpos, qvel, ctrl, xfrc, site_xpos, xip
                     b, c = ekf_x[i, 3], ekf_x[i, 4]
                 else:
                     b, c = fric_fixed[i, 0], fric_fixed[i, 1]
-                fric[i] = c * smoothed_sign(vel_est[i], band) + b * vel_est[i]
+                fric[i] = friction_torque(vel_est[i], b, c, band)
             else:
                 fric[i] = 0.0
         # --- command filters: first order on x_d (rate limited), K_x and ξ
@@ -176,6 +176,26 @@ def run_ticks(n_ticks, n_sub, dt, mp, dp, qpos, qvel, ctrl, xfrc, site_xpos, xip
                 xfrc[b, 3] = r[1] * F[2] - r[2] * F[1]
                 xfrc[b, 4] = r[2] * F[0] - r[0] * F[2]
                 xfrc[b, 5] = r[0] * F[1] - r[1] * F[0]
+        # --- record the tick: sensor values, commands and the true state they were computed from
+        if log_every > 0 and t % log_every == 0 and n_log < log_motor.shape[0]:
+            for f in range(n):
+                for m in range(3):
+                    i = 3 * f + m
+                    log_motor[n_log, i, 0] = qvel[motor_dof[f, m]]
+                    log_motor[n_log, i, 1] = vel_est[i]
+                    log_motor[n_log, i, 2] = ekf_x[i, 3] if use_ekf else fric_fixed[i, 0]
+                    log_motor[n_log, i, 3] = ekf_x[i, 4] if use_ekf else fric_fixed[i, 1]
+                    log_motor[n_log, i, 4] = tau_m_last[i]
+                    log_motor[n_log, i, 5] = tau_s_meas[i]
+                    log_motor[n_log, i, 6] = theta_meas[i]
+                for k in range(4):  # true fingertip from the true link joints (site_xpos lags a step)
+                    q4[k] = qpos[link_qpos[f, k]]
+                finger_fk(q4, base_pos[f], base_rot[f], off[f], axes[f], com[f], tip[f], R, P, A, C, x)
+                for k in range(3):
+                    log_finger[n_log, f, 0, k] = x[k]
+                    log_finger[n_log, f, 1, k] = x_theta[f, k]
+                    log_finger[n_log, f, 2, k] = xd[f, k]
+            n_log += 1
         for _ in range(n_sub):
             mj_step(mp, dp)
         # --- instability: non-finite or runaway velocities end the run
@@ -191,19 +211,4 @@ def run_ticks(n_ticks, n_sub, dt, mp, dp, qpos, qvel, ctrl, xfrc, site_xpos, xip
                     bad = True
         if bad:
             return STATUS_UNSTABLE, t + 1
-        if log_every > 0 and t % log_every == 0 and n_log < log_motor.shape[0]:
-            for f in range(n):
-                for m in range(3):
-                    i = 3 * f + m
-                    log_motor[n_log, i, 0] = qvel[motor_dof[f, m]]
-                    log_motor[n_log, i, 1] = vel_est[i]
-                    log_motor[n_log, i, 2] = ekf_x[i, 3] if use_ekf else fric_fixed[i, 0]
-                    log_motor[n_log, i, 3] = ekf_x[i, 4] if use_ekf else fric_fixed[i, 1]
-                    log_motor[n_log, i, 4] = tau_m_last[i]
-                    log_motor[n_log, i, 5] = tau_s_meas[i]
-                for k in range(3):
-                    log_finger[n_log, f, 0, k] = site_xpos[tip_site[f], k]
-                    log_finger[n_log, f, 1, k] = x_theta[f, k]
-                    log_finger[n_log, f, 2, k] = xd[f, k]
-            n_log += 1
     return STATUS_OK, n_ticks

@@ -4,10 +4,8 @@ Motor model, one motor (29): ``B θ̈ + β θ̇ + α sign(θ̇) = τ`` with ``τ
 (motor torque minus the transmission spring torque), ``B`` the motor inertia, ``β`` the viscous and ``α``
 the Coulomb coefficient of the friction model (28) ``τ_f = α sign(θ̇) + β θ̇``.
 
-The scalar functions :func:`smoothed_sign`, :func:`smoothed_sign_slope`, :func:`friction_torque` and
-:func:`friction_torque_coeffs` are ``numba.njit(cache=True)`` so that a compiled control kernel can call
-them. :class:`FrictionParams` is registered with numba (read-only ``inertia``/``viscous``/``coulomb``
-attributes), so it may be passed from Python into jitted code; it cannot be constructed inside jitted code.
+The scalar functions :func:`smoothed_sign`, :func:`smoothed_sign_slope` and :func:`friction_torque` are
+``numba.njit(cache=True)`` so that the compiled control kernel can call them.
 """
 
 from __future__ import annotations
@@ -18,21 +16,11 @@ from dataclasses import dataclass
 
 import numba
 import numpy as np
-from numba.core import cgutils, types
-from numba.extending import (
-    NativeValue,
-    make_attribute_wrapper,
-    models,
-    register_model,
-    typeof_impl,
-    unbox,
-)
 
 __all__ = [
     "DEFAULT_WINDOW_S",
     "FrictionParams",
     "friction_torque",
-    "friction_torque_coeffs",
     "identify",
     "smoothed_sign",
     "smoothed_sign_slope",
@@ -59,44 +47,6 @@ class FrictionParams:
     def __post_init__(self) -> None:
         for name in ("inertia", "viscous", "coulomb"):
             object.__setattr__(self, name, float(getattr(self, name)))
-
-
-# --- numba view of FrictionParams: a read-only struct of three float64 (unboxed from the Python object) ---
-
-
-class _FrictionParamsType(types.Type):
-    def __init__(self) -> None:
-        super().__init__(name="FrictionParams")
-
-
-_friction_params_type = _FrictionParamsType()
-
-
-@typeof_impl.register(FrictionParams)
-def _typeof_friction_params(val: FrictionParams, c: object) -> _FrictionParamsType:
-    return _friction_params_type
-
-
-@register_model(_FrictionParamsType)
-class _FrictionParamsModel(models.StructModel):
-    def __init__(self, dmm: object, fe_type: _FrictionParamsType) -> None:
-        members = [("inertia", types.float64), ("viscous", types.float64), ("coulomb", types.float64)]
-        super().__init__(dmm, fe_type, members)
-
-
-for _field in ("inertia", "viscous", "coulomb"):
-    make_attribute_wrapper(_FrictionParamsType, _field, _field)
-
-
-@unbox(_FrictionParamsType)
-def _unbox_friction_params(typ: _FrictionParamsType, obj: object, c: object) -> NativeValue:
-    params = cgutils.create_struct_proxy(typ)(c.context, c.builder)
-    for name in ("inertia", "viscous", "coulomb"):
-        attr = c.pyapi.object_getattr_string(obj, name)
-        setattr(params, name, c.pyapi.float_as_double(attr))
-        c.pyapi.decref(attr)
-    is_error = cgutils.is_not_null(c.builder, c.pyapi.err_occurred())
-    return NativeValue(params._getvalue(), is_error=is_error)
 
 
 # --- smoothed sign (36) and friction torque (28) ---
@@ -139,22 +89,13 @@ def smoothed_sign_slope(v: float, limit: float) -> float:
 
 
 @numba.njit(cache=True)
-def friction_torque_coeffs(velocity: float, viscous: float, coulomb: float, limit: float) -> float:
+def friction_torque(velocity: float, viscous: float, coulomb: float, limit: float) -> float:
     """Friction torque (28) with the smoothed sign: ``coulomb · s(velocity) + viscous · velocity`` [N·m].
 
-    Scalar form for compensation with observer estimates (b̂, ĉ) instead of fixed parameters.
+    ``s`` is :func:`smoothed_sign` with band ``limit`` [rad/s], so compensation does not chatter at rest;
+    the 5 kHz loop adds it to the motor torque with the observer's estimates (b̂, ĉ).
     """
     return coulomb * smoothed_sign(velocity, limit) + viscous * velocity
-
-
-@numba.njit(cache=True)
-def friction_torque(velocity: float, params: FrictionParams, limit: float) -> float:
-    """Friction torque (28) ``α s(θ̇) + β θ̇`` [N·m] of ``params`` at motor velocity ``velocity`` [rad/s].
-
-    ``s`` is :func:`smoothed_sign` with band ``limit`` [rad/s], so compensation does not chatter at rest.
-    Add the result to the motor torque to compensate friction.
-    """
-    return friction_torque_coeffs(velocity, params.viscous, params.coulomb, limit)
 
 
 # --- identification (30) ---

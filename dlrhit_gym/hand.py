@@ -52,7 +52,8 @@ class Surface:
 
 @dataclass(frozen=True)
 class Trace:
-    """Per-tick record of :meth:`Hand.run` (``record=True``); motor arrays are (T, n, 3)."""
+    """Per-tick record of :meth:`Hand.run` (``record=True``), sampled at each control tick before its
+    physics step (so sensor values, commands and true state belong together); motor arrays are (T, n, 3)."""
 
     time: np.ndarray  # (T,) s
     tip: np.ndarray  # (T, n, 3) true fingertip pad
@@ -62,8 +63,9 @@ class Trace:
     velocity_estimate: np.ndarray
     viscous_estimate: np.ndarray
     coulomb_estimate: np.ndarray
-    motor_torque: np.ndarray
+    motor_torque: np.ndarray  # τ_m applied from this tick to the next
     joint_torque: np.ndarray  # torque-sensor readings
+    encoder: np.ndarray  # encoder readings
 
 
 def _as_float_array(value, name: str, shape: tuple[int, ...]) -> np.ndarray:
@@ -314,7 +316,7 @@ class Hand:
         tc = c.target_time_constant
         alpha = 1.0 if tc <= 0 else self.dt / (tc + self.dt)
         n_log = n_ticks if record else 0
-        log_motor = np.zeros((n_log, 3 * self.n, 6))
+        log_motor = np.zeros((n_log, 3 * self.n, 7))
         log_finger = np.zeros((n_log, self.n, 3, 3))
         k_plant = m.tendon_stiffness[ix.tendon].ravel()
         lo, hi = m.actuator_ctrlrange[ix.actuator.ravel()].T
@@ -344,10 +346,10 @@ class Hand:
             raise SimulationUnstable(self.unstable_reason)
         if not record:
             return None
-        t = t0 + self.dt * np.arange(1, done + 1)
-        lm = log_motor[:done].reshape(done, self.n, 3, 6)
+        t = t0 + self.dt * np.arange(done)
+        lm = log_motor[:done].reshape(done, self.n, 3, 7)
         lf = log_finger[:done]
-        return Trace(t, lf[:, :, 0], lf[:, :, 1], lf[:, :, 2], *(lm[..., k] for k in range(6)))
+        return Trace(t, lf[:, :, 0], lf[:, :, 1], lf[:, :, 2], *(lm[..., k] for k in range(7)))
 
     def apply_tip_force(self, force, duration: float, record: bool = False) -> Trace | None:
         """Advance ``duration`` seconds with an external force (n,3) [N] at the fingertip pads."""

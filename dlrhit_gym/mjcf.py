@@ -145,7 +145,9 @@ def hand_xml(p: HandParams | None = None) -> str:
         <geom type="capsule" rgba="0.35 0.35 0.4 1"/>
       </default>
       <default class="rotor">
-        <joint type="hinge" axis="0 0 1" limited="false"/>
+        <!-- solreffriction at 2 timesteps: MuJoCo's dry friction is a soft constraint; at the default
+             0.02 s it acts like a damper below about 0.5 rad/s instead of Coulomb friction -->
+        <joint type="hinge" axis="0 0 1" limited="false" solreffriction="{2 * TIMESTEP:.9g} 1"/>
       </default>
       <default class="palm">
         <geom type="box" rgba="0.3 0.3 0.35 1"/>

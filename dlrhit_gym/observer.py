@@ -7,7 +7,9 @@ The motor obeys ``B θ̈ = τ − b θ̇ − c s(θ̇)`` with the smoothed sign 
 the exact discretisation (37) of the locally linear velocity dynamics with
 ``σ = b + c s'(θ̇)``; the covariance is propagated as ``P⁻ = F P⁺ Fᵀ + Q`` (the paper's (31) omits
 ``Fᵀ``).  Writing the correction into the state and restarting from a zero error state is the
-paper's error-state reset after (32).  All motors are filtered in one compiled call.
+paper's error-state reset after (32).  The friction states are updated only while the motor slides
+faster than the smoothed-sign band; in stiction they are held (a Schmidt "consider" update, which
+keeps the covariance consistent).  All motors are filtered in one compiled call.
 """
 
 from __future__ import annotations
@@ -84,7 +86,10 @@ def ekf_update(x, P, theta_meas, tau_meas, inertia, dt, q, r, band):
         for a in range(2):
             for bb in range(2, N_STATE):
                 Pi[a, bb] = FP[a, bb]
-        for a in range(N_STATE):
+        # b and c are adapted only while the motor slides (|θ̇| > limit), where (28) holds; in stiction
+        # the friction torque is indeterminate and would drive ĉ up (Schmidt "consider" update below)
+        adapt = abs(x[i, 1]) > band
+        for a in range(N_STATE if adapt else 3):
             Pi[a, a] += q[a] * dt
         # update (32) with H selecting θ (row 0) and τ (row 2)
         s00 = Pi[0, 0] + r[0]
@@ -97,6 +102,8 @@ def ekf_update(x, P, theta_meas, tau_meas, inertia, dt, q, r, band):
         for a in range(N_STATE):
             K0[a] = Pi[a, 0] * i00 + Pi[a, 2] * i02
             K2[a] = Pi[a, 0] * i02 + Pi[a, 2] * i22
+        if not adapt:
+            K0[3] = K0[4] = K2[3] = K2[4] = 0.0
         for a in range(N_STATE):
             x[i, a] += K0[a] * e0 + K2[a] * e2
         row0[:] = Pi[0]

@@ -144,12 +144,16 @@ class SensorParams:
 
 @dataclass(frozen=True)
 class ObserverParams:
-    """EKF (31)–(37) tuning [E]: per-motor state (θ, θ̇, τ, b, c)."""
+    """EKF (31)–(37) tuning [E]: per-motor state (θ, θ̇, τ, b, c); process-noise intensities.
 
-    velocity_process: float = 2e2  # (rad/s)²/s, model error on θ̇
-    torque_process: float = 1e3  # (N·m)²/s, random walk of the drive torque state
+    Tuned on the excitation run of ``dlrhit-gym reproduce`` (velocity RMSE about 0.27× that of finite
+    differences, friction estimates converging from priors 50 % off within about 2 s).
+    """
+
+    velocity_process: float = 0.03  # (rad/s)²/s, model error on θ̇
+    torque_process: float = 3.0  # (N·m)²/s, random walk of the drive torque τ = τ_m − τ_s
     viscous_process: float = 1e-7  # (N·m·s/rad)²/s, random walk of b
-    coulomb_process: float = 1e-5  # (N·m)²/s, random walk of c
+    coulomb_process: float = 1e-4  # (N·m)²/s, random walk of c
     sign_band: float = 0.05  # rad/s, "limit" of the smoothed sign (36)
 
 

@@ -286,35 +286,28 @@ def test_smoothed_sign_degenerate_limit_and_nan() -> None:
 
 def test_friction_torque_matches_model_28() -> None:
     limit = 0.05
+    b, c = TRUE.viscous, TRUE.coulomb
     for v in (-8.0, -0.3, -0.02, 0.0, 0.01, 0.049, 2.5):
-        expected = TRUE.coulomb * friction.smoothed_sign(v, limit) + TRUE.viscous * v
-        assert friction.friction_torque(v, TRUE, limit) == pytest.approx(expected, rel=1e-12, abs=1e-15)
-        got = friction.friction_torque_coeffs(v, TRUE.viscous, TRUE.coulomb, limit)
-        assert got == pytest.approx(expected, rel=1e-12, abs=1e-15)
+        expected = c * friction.smoothed_sign(v, limit) + b * v
+        assert friction.friction_torque(v, b, c, limit) == pytest.approx(expected, rel=1e-12, abs=1e-15)
     # outside the band it is exactly α sign(θ̇) + β θ̇; at rest it vanishes (no chatter)
-    assert friction.friction_torque(3.0, TRUE, limit) == pytest.approx(0.04 + 9e-3)
-    assert friction.friction_torque(-3.0, TRUE, limit) == pytest.approx(-0.04 - 9e-3)
-    assert friction.friction_torque(0.0, TRUE, limit) == 0.0
-    assert friction.friction_torque(0.025, TRUE, limit) == pytest.approx(0.02 + 7.5e-5)
+    assert friction.friction_torque(3.0, b, c, limit) == pytest.approx(0.04 + 9e-3)
+    assert friction.friction_torque(-3.0, b, c, limit) == pytest.approx(-0.04 - 9e-3)
+    assert friction.friction_torque(0.0, b, c, limit) == 0.0
+    assert friction.friction_torque(0.025, b, c, limit) == pytest.approx(0.02 + 7.5e-5)
 
 
 def test_friction_functions_callable_from_compiled_kernel() -> None:
     @numba.njit
-    def kernel(velocities: np.ndarray, params: FrictionParams, limit: float) -> np.ndarray:
+    def kernel(velocities: np.ndarray, b: float, c: float, limit: float) -> np.ndarray:
         out = np.empty_like(velocities)
         for i in range(velocities.size):
             v = velocities[i]
-            out[i] = (
-                friction.friction_torque(v, params, limit)
-                - params.coulomb * friction.smoothed_sign(v, limit)
-                + friction.smoothed_sign_slope(v, limit) * params.inertia
-            )
+            out[i] = friction.friction_torque(v, b, c, limit) - c * friction.smoothed_sign(v, limit)
         return out
 
     v = np.array([-1.0, -0.01, 0.0, 0.02, 4.0])
-    limit = 0.05
-    expected = TRUE.viscous * v + np.where(np.abs(v) < limit, TRUE.inertia / limit, 0.0)
-    assert np.allclose(kernel(v, TRUE, limit), expected, rtol=1e-12, atol=1e-15)
+    assert np.allclose(kernel(v, TRUE.viscous, TRUE.coulomb, 0.05), TRUE.viscous * v, rtol=1e-12, atol=1e-15)
 
 
 def test_friction_params_is_frozen_float_dataclass() -> None:
