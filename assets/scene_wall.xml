@@ -6,7 +6,8 @@
     <global offwidth="640" offheight="480"/>
   </visual>
   <asset>
-    <texture name="grid" type="2d" builtin="checker" rgb1="0.25 0.27 0.3" rgb2="0.3 0.32 0.35" width="256" height="256"/>
+    <texture name="grid" type="2d" builtin="checker" rgb1="0.25 0.27 0.3" rgb2="0.3 0.32 0.35"
+             width="256" height="256"/>
     <material name="grid" texture="grid" texrepeat="8 8"/>
   </asset>
   <worldbody>
@@ -14,7 +15,7 @@
     <geom name="floor" type="plane" size="0.5 0.5 0.01" material="grid" contype="0" conaffinity="0"/>
     <camera name="task_view" pos="0.12 -0.32 0.16" xyaxes="1 0 0 0 0.25 1" mode="fixed"/>
     <body name="surface" mocap="true" pos="0.1 0 0">
-      <geom name="surface" type="box" size="0.04 0.04 0.005" pos="0 0 -0.005" rgba="0.5 0.6 0.8 1"
+      <geom name="surface" type="box" size="0.015 0.015 0.005" pos="0 0 -0.005" rgba="0.5 0.6 0.8 1"
             solref="0.002 1" solimp="0.95 0.99 0.001" friction="0.8 0.005 0.0001"/>
       <site name="surface" size="0.003" rgba="0 0 1 1"/>
     </body>

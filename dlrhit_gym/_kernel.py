@@ -41,15 +41,79 @@ VELOCITY_LIMIT = 1e3  # rad/s: beyond this on any hand joint the simulation is d
 
 
 @njit(cache=True)
-def run_ticks(n_ticks, n_sub, dt, mp, dp, qpos, qvel, ctrl, xfrc, site_xpos, xipos,
-              motor_qpos, link_qpos, link_dof, motor_dof, actuator, tip_site, distal_body,
-              base_pos, base_rot, off, axes, com, mass, inertia, tip, gravity, L, L_inv,
-              compliance, b_motor, b_scaled, ctrl_lo, ctrl_hi, eps,
-              k_plant, enc_res, noise,
-              use_ekf, ekf_x, ekf_P, q_proc, r_meas, band, theta_prev, fric_fixed, friction_on,
-              mode, xd_cmd, K_cmd, xi_cmd, xd, Kx, xi, alpha, max_step, qbar, gq,
-              pos_cmd, kp, kd, torque_cmd, ext_force, ext_on,
-              vel_est, tau_m_last, tau_s_meas, x_theta, log_every, log_motor, log_finger):
+def run_ticks(
+    n_ticks,
+    n_sub,
+    dt,
+    mp,
+    dp,
+    qpos,
+    qvel,
+    ctrl,
+    xfrc,
+    site_xpos,
+    xipos,
+    motor_qpos,
+    link_qpos,
+    link_dof,
+    motor_dof,
+    actuator,
+    tip_site,
+    distal_body,
+    base_pos,
+    base_rot,
+    off,
+    axes,
+    com,
+    mass,
+    inertia,
+    tip,
+    gravity,
+    L,
+    L_inv,
+    compliance,
+    b_motor,
+    b_scaled,
+    ctrl_lo,
+    ctrl_hi,
+    eps,
+    k_plant,
+    enc_res,
+    noise,
+    use_ekf,
+    ekf_x,
+    ekf_P,
+    q_proc,
+    r_meas,
+    band,
+    theta_prev,
+    fric_fixed,
+    friction_on,
+    mode,
+    xd_cmd,
+    K_cmd,
+    xi_cmd,
+    xd,
+    Kx,
+    xi,
+    alpha,
+    max_step,
+    qbar,
+    gq,
+    pos_cmd,
+    kp,
+    kd,
+    torque_cmd,
+    ext_force,
+    ext_on,
+    vel_est,
+    tau_m_last,
+    tau_s_meas,
+    x_theta,
+    log_every,
+    log_motor,
+    log_finger,
+):
     """Advance ``n_ticks`` control ticks of ``n_sub`` physics steps each; returns (status, ticks done).
 
     Arrays are per finger ``(n, ...)`` or per motor ``(3n, ...)`` (motor ``3 f + m``); state arrays
@@ -74,7 +138,6 @@ def run_ticks(n_ticks, n_sub, dt, mp, dp, qpos, qvel, ctrl, xfrc, site_xpos, xip
     J3 = np.empty((3, 3))
     Jth = np.empty((3, 3))
     q4 = np.empty(4)
-    g4 = np.empty(4)
     g3 = np.empty(3)
     g_bar = np.empty(3)
     M4 = np.empty((4, 4))
@@ -121,8 +184,8 @@ def run_ticks(n_ticks, n_sub, dt, mp, dp, qpos, qvel, ctrl, xfrc, site_xpos, xip
                     Kx[f, k, j] += alpha * (K_cmd[f, k, j] - Kx[f, k, j])
         # --- controller per finger
         for f in range(n):
-            th3 = theta_meas[3 * f:3 * f + 3]
-            v3 = vel_est[3 * f:3 * f + 3]
+            th3 = theta_meas[3 * f : 3 * f + 3]
+            v3 = vel_est[3 * f : 3 * f + 3]
             if mode == MODE_MOTOR_TORQUE:
                 for m in range(3):
                     tm[m] = torque_cmd[f, m]
@@ -156,8 +219,14 @@ def run_ticks(n_ticks, n_sub, dt, mp, dp, qpos, qvel, ctrl, xfrc, site_xpos, xip
                 else:  # MODE_JOINT_POSITION: PD on motor positions with gravity compensation
                     for m in range(3):
                         u[m] = kp[f, m] * (pos_cmd[f, m] - th3[m]) - kd[f, m] * v3[m] + g_bar[m]
-                torque_loop(u, tau_s_meas[3 * f:3 * f + 3], b_motor[3 * f:3 * f + 3], b_scaled[3 * f:3 * f + 3],
-                            fric[3 * f:3 * f + 3], tm)
+                torque_loop(
+                    u,
+                    tau_s_meas[3 * f : 3 * f + 3],
+                    b_motor[3 * f : 3 * f + 3],
+                    b_scaled[3 * f : 3 * f + 3],
+                    fric[3 * f : 3 * f + 3],
+                    tm,
+                )
             for m in range(3):
                 i = 3 * f + m
                 val = min(max(tm[m], ctrl_lo[i]), ctrl_hi[i])

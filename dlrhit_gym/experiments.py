@@ -45,8 +45,9 @@ def series_stiffness_force(hand: Hand, f: int, normal: np.ndarray, penetration: 
     return float(normal @ np.linalg.solve(compliance, normal) * penetration)
 
 
-def wall_contact(seed: int = 0, stiffness: float = STIFFNESS, penetration: float = 0.004,
-                 friction_compensation: bool = True) -> dict:
+def wall_contact(
+    seed: int = 0, stiffness: float = STIFFNESS, penetration: float = 0.004, friction_compensation: bool = True
+) -> dict:
     """Fig. 3: x_d moves toward the wall (met at Δx = 0.011 m), presses ``penetration`` beyond it, retracts."""
     hand = Hand(scene="wall", fingers=("index",), seed=seed, friction_compensation=friction_compensation)
     n, x0 = hand.surface.normal, hand.target[0]
@@ -71,23 +72,37 @@ def wall_contact(seed: int = 0, stiffness: float = STIFFNESS, penetration: float
     target = (tr.target[:, 0] - hand.surface.point) @ n
     contact = np.flatnonzero(force > 0.05)
     return {
-        "time": tr.time, "tip_normal": pos, "target_normal": target, "force_normal": force,
-        "gap_m": gap, "penetration_m": penetration, "stiffness": stiffness,
+        "time": tr.time,
+        "tip_normal": pos,
+        "target_normal": target,
+        "force_normal": force,
+        "gap_m": gap,
+        "penetration_m": penetration,
+        "stiffness": stiffness,
         "contact_time_s": float(tr.time[contact[0]]) if contact.size else None,
-        "steady_force_n": steady, "predicted_force_n": predicted, "commanded_force_n": stiffness * penetration,
+        "steady_force_n": steady,
+        "predicted_force_n": predicted,
+        "commanded_force_n": stiffness * penetration,
         "peak_force_n": float(force.max()),
     }
 
 
-def push_and_release(seed: int = 0, friction_compensation: bool = True, observer: str = "ekf",
-                     force: float = PUSH_FORCE, hold: float = 0.5, settle: float = 1.5) -> dict:
+def push_and_release(
+    seed: int = 0,
+    friction_compensation: bool = True,
+    observer: str = "ekf",
+    force: float = PUSH_FORCE,
+    hold: float = 0.5,
+    settle: float = 1.5,
+) -> dict:
     """Fig. 4: push the fingertip with ``force`` along ±x, ±y, ±z for ``hold`` s, release, wait ``settle`` s.
 
     Returns the static error |x − x_d| per axis at the true fingertip after each release (mean of the
     last 0.1 s), its maximum over the six pushes, and the trace of the first push.
     """
-    hand = Hand(scene="free", fingers=("index",), seed=seed, friction_compensation=friction_compensation,
-                observer=observer)
+    hand = Hand(
+        scene="free", fingers=("index",), seed=seed, friction_compensation=friction_compensation, observer=observer
+    )
     hand.set_target(hand.target, stiffness=[[STIFFNESS] * 3])
     hand.run(0.2)
     x_d = hand.target[0]
@@ -98,20 +113,29 @@ def push_and_release(seed: int = 0, friction_compensation: bool = True, observer
             f[axis] = sign * force
             pushed = hand.apply_tip_force(f[None], hold, record=True)
             released = hand.run(settle, record=True)
-            tail = released.tip[-int(0.1 * hand.control_hz):, 0]
+            tail = released.tip[-int(0.1 * hand.control_hz) :, 0]
             errors.append(np.abs(tail.mean(axis=0) - x_d))
             if first is None:
                 first = (_concat([pushed, released]), f)
     errors = np.array(errors)
     tr, f = first
     return {
-        "static_error_mm": errors * 1e3, "max_static_error_mm": errors.max(axis=0) * 1e3,
-        "time": tr.time - tr.time[0], "error_mm": (tr.tip[:, 0] - x_d) * 1e3, "push": f, "hold_s": hold,
+        "static_error_mm": errors * 1e3,
+        "max_static_error_mm": errors.max(axis=0) * 1e3,
+        "time": tr.time - tr.time[0],
+        "error_mm": (tr.tip[:, 0] - x_d) * 1e3,
+        "push": f,
+        "hold_s": hold,
     }
 
 
-def excitation(seed: int = 0, duration: float = 4.0, fingers=("index",), observer: str = "ekf",
-               friction_params: list[FrictionParams] | None = None) -> tuple[Hand, Trace]:
+def excitation(
+    seed: int = 0,
+    duration: float = 4.0,
+    fingers=("index",),
+    observer: str = "ekf",
+    friction_params: list[FrictionParams] | None = None,
+) -> tuple[Hand, Trace]:
     """Drive every motor along its own multi-sine through the motor-position PD (joint_position mode)."""
     hand = Hand(scene="free", fingers=fingers, seed=seed, observer=observer, friction_params=friction_params)
     theta0 = hand.motor_positions()
@@ -125,8 +149,9 @@ def excitation(seed: int = 0, duration: float = 4.0, fingers=("index",), observe
     for k, tk in enumerate(t):
         ramp = min(1.0, tk / 0.3)
         wave = np.sin(2 * np.pi * freqs * tk + phases).sum(axis=-1) / freqs.size
-        hand.set_motor_position_target(theta0 + ramp * amp * wave, kp=[[3.0] * 3] * len(fingers),
-                                       kd=[[0.03] * 3] * len(fingers))
+        hand.set_motor_position_target(
+            theta0 + ramp * amp * wave, kp=[[3.0] * 3] * len(fingers), kd=[[0.03] * 3] * len(fingers)
+        )
         traces.append(hand.run(t[1] if k == 0 else t[k] - t[k - 1], record=True))
     return hand, _concat(traces)
 
@@ -166,14 +191,21 @@ def observer_comparison(seed: int = 0, duration: float = 4.0) -> dict:
     v = tr.velocity
     skip = int(0.5 * hand.control_hz)  # after the EKF's start-up transient
     rmse_ekf = np.sqrt(np.mean((tr.velocity_estimate[skip:] - v[skip:]) ** 2))
-    rmse_fd = np.sqrt(np.mean((fd[skip - 1:] - v[skip:]) ** 2))
+    rmse_fd = np.sqrt(np.mean((fd[skip - 1 :] - v[skip:]) ** 2))
     truth = true_friction(hand)
     return {
-        "time": tr.time, "velocity": v[:, 0], "velocity_ekf": tr.velocity_estimate[:, 0],
-        "velocity_fd": np.vstack([fd[:1], fd])[:, 0], "viscous_ekf": tr.viscous_estimate[:, 0],
-        "coulomb_ekf": tr.coulomb_estimate[:, 0], "rmse_ekf": float(rmse_ekf), "rmse_fd": float(rmse_fd),
-        "true_viscous": [p.viscous for p in truth], "true_coulomb": [p.coulomb for p in truth],
-        "final_viscous": tr.viscous_estimate[-1, 0].tolist(), "final_coulomb": tr.coulomb_estimate[-1, 0].tolist(),
+        "time": tr.time,
+        "velocity": v[:, 0],
+        "velocity_ekf": tr.velocity_estimate[:, 0],
+        "velocity_fd": np.vstack([fd[:1], fd])[:, 0],
+        "viscous_ekf": tr.viscous_estimate[:, 0],
+        "coulomb_ekf": tr.coulomb_estimate[:, 0],
+        "rmse_ekf": float(rmse_ekf),
+        "rmse_fd": float(rmse_fd),
+        "true_viscous": [p.viscous for p in truth],
+        "true_coulomb": [p.coulomb for p in truth],
+        "final_viscous": tr.viscous_estimate[-1, 0].tolist(),
+        "final_coulomb": tr.coulomb_estimate[-1, 0].tolist(),
     }
 
 
@@ -197,7 +229,9 @@ def _plots(out: Path, wall: dict, push: dict, push_off: dict, ident: dict, obs: 
     ax[0].axhline(0.0, color="0.5", ls=":", label="wall surface")
     ax[0].set_ylabel("distance from wall [mm]")
     ax[0].legend(fontsize=8)
-    ax[0].set_title(f"Fig. 3 — tracking into a rigid wall at Δx = {wall['gap_m'] * 1e3:.1f} mm, K = {wall['stiffness']:.0f} N/m")
+    ax[0].set_title(
+        f"Fig. 3 — tracking into a rigid wall at Δx = {wall['gap_m'] * 1e3:.1f} mm, K = {wall['stiffness']:.0f} N/m"
+    )
     ax[1].plot(wall["time"], wall["force_normal"], "k", label="contact force (true)")
     ax[1].axhline(wall["predicted_force_n"], color="b", ls="--", label="K_x in series with the joint springs")
     ax[1].axhline(wall["commanded_force_n"], color="r", ls=":", label="K_x · penetration")
@@ -275,10 +309,15 @@ def run_identification(fingers=("index",), duration: float = 4.0, seed: int = 0)
     ident = identify_motors(hand, tr)
     truth = true_friction(hand)
     motors = [f"{f}_{m}" for f in hand.fingers for m in MOTORS]
-    rel = {k: [abs(getattr(i, k) / getattr(t, k) - 1) for i, t in zip(ident, truth)] for k in ("inertia", "viscous", "coulomb")}
+    rel = {
+        k: [abs(getattr(i, k) / getattr(t, k) - 1) for i, t in zip(ident, truth, strict=True)]
+        for k in ("inertia", "viscous", "coulomb")
+    }
     return {
-        "motors": motors, "identified": [dataclasses.asdict(p) for p in ident],
-        "true": [dataclasses.asdict(p) for p in truth], "max_relative_error": {k: max(v) for k, v in rel.items()},
+        "motors": motors,
+        "identified": [dataclasses.asdict(p) for p in ident],
+        "true": [dataclasses.asdict(p) for p in truth],
+        "max_relative_error": {k: max(v) for k, v in rel.items()},
     }
 
 
@@ -286,9 +325,14 @@ def identify_cli(fingers, duration: float = 4.0, seed: int = 0, as_json: bool = 
     """``dlrhit-gym identify``: print identified against true friction parameters per motor."""
     res = run_identification(tuple(fingers), duration, seed)
     rows = [("motor", "B [kg·m²] id / true", "β [N·m·s/rad] id / true   α [N·m] id / true")]
-    for name, i, t in zip(res["motors"], res["identified"], res["true"]):
-        rows.append((name, f"{i['inertia']:.4g} / {t['inertia']:.4g}",
-                     f"{i['viscous']:.4g} / {t['viscous']:.4g}   {i['coulomb']:.4g} / {t['coulomb']:.4g}"))
+    for name, i, t in zip(res["motors"], res["identified"], res["true"], strict=True):
+        rows.append(
+            (
+                name,
+                f"{i['inertia']:.4g} / {t['inertia']:.4g}",
+                f"{i['viscous']:.4g} / {t['viscous']:.4g}   {i['coulomb']:.4g} / {t['coulomb']:.4g}",
+            )
+        )
     print(_table(rows))
     err = res["max_relative_error"]
     print(f"max relative error: B {err['inertia']:.1%}, β {err['viscous']:.1%}, α {err['coulomb']:.1%}")
@@ -310,8 +354,19 @@ def reproduce(out: Path, seed: int = 0) -> dict:
     obs = observer_comparison(seed=seed)
     files = _plots(out, wall, push, push_off, ident, obs)
     summary = {
-        "fig3_wall": {k: wall[k] for k in ("gap_m", "penetration_m", "stiffness", "contact_time_s", "steady_force_n",
-                                           "predicted_force_n", "commanded_force_n", "peak_force_n")},
+        "fig3_wall": {
+            k: wall[k]
+            for k in (
+                "gap_m",
+                "penetration_m",
+                "stiffness",
+                "contact_time_s",
+                "steady_force_n",
+                "predicted_force_n",
+                "commanded_force_n",
+                "peak_force_n",
+            )
+        },
         "fig4_static_error_mm": {
             "friction_compensation_ekf": push["max_static_error_mm"].tolist(),
             "friction_compensation_fd": push_fd["max_static_error_mm"].tolist(),
@@ -319,8 +374,9 @@ def reproduce(out: Path, seed: int = 0) -> dict:
             "paper_bound_mm": 0.2,
         },
         "friction_identification": ident,
-        "observer": {k: obs[k] for k in ("rmse_ekf", "rmse_fd", "true_viscous", "true_coulomb", "final_viscous",
-                                         "final_coulomb")},
+        "observer": {
+            k: obs[k] for k in ("rmse_ekf", "rmse_fd", "true_viscous", "true_coulomb", "final_viscous", "final_coulomb")
+        },
         "figures": files,
         "wall_time_s": time.perf_counter() - t0,
     }
@@ -329,9 +385,16 @@ def reproduce(out: Path, seed: int = 0) -> dict:
     fmt = "{:.3f} / {:.3f} / {:.3f}".format
     rows = [
         ("experiment", "measured", "reference"),
-        ("Fig. 3 contact at Δx", f"{wall['gap_m'] * 1e3:.1f} mm (touch at t = {wall['contact_time_s']:.2f} s)", "0.011 m"),
-        ("Fig. 3 steady force", f"{wall['steady_force_n']:.2f} N",
-         f"{wall['predicted_force_n']:.2f} N series model, {wall['commanded_force_n']:.2f} N = K·p"),
+        (
+            "Fig. 3 contact at Δx",
+            f"{wall['gap_m'] * 1e3:.1f} mm (touch at t = {wall['contact_time_s']:.2f} s)",
+            "0.011 m",
+        ),
+        (
+            "Fig. 3 steady force",
+            f"{wall['steady_force_n']:.2f} N",
+            f"{wall['predicted_force_n']:.2f} N series model, {wall['commanded_force_n']:.2f} N = K·p",
+        ),
         ("Fig. 4 static error x/y/z, EKF + comp.", fmt(*push["max_static_error_mm"]) + " mm", "< 0.2 mm (paper)"),
         ("Fig. 4 static error x/y/z, FD + comp.", fmt(*push_fd["max_static_error_mm"]) + " mm", "< 0.2 mm (paper)"),
         ("Fig. 4 static error x/y/z, no comp.", fmt(*push_off["max_static_error_mm"]) + " mm", "-"),

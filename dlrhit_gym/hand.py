@@ -68,12 +68,15 @@ class Trace:
     encoder: np.ndarray  # encoder readings
 
 
-def _as_float_array(value, name: str, shape: tuple[int, ...]) -> np.ndarray:
+def _as_float_array(value, name: str, shape: tuple[int, ...], broadcast: bool = False) -> np.ndarray:
+    """``value`` as a finite float array of ``shape`` (with ``broadcast``: anything that broadcasts to it)."""
     try:
         arr = np.asarray(value, dtype=float)
     except (TypeError, ValueError):
         raise ValueError(f"{name} must be a numeric array of shape {shape}, got {value!r}") from None
     if arr.shape != shape:
+        if not broadcast:
+            raise ValueError(f"{name} must have shape {shape}, got {arr.shape}")
         try:
             arr = np.broadcast_to(arr, shape).copy()
         except ValueError:
@@ -145,7 +148,9 @@ class Hand:
         if friction_params is None:
             friction_params = [FrictionParams(d.inertia[m], d.viscous[m], d.coulomb[m]) for m in range(3)] * n
         if len(friction_params) != 3 * n:
-            raise ValueError(f"friction_params must hold {3 * n} FrictionParams (3 per finger), got {len(friction_params)}")
+            raise ValueError(
+                f"friction_params must hold {3 * n} FrictionParams (3 per finger), got {len(friction_params)}"
+            )
         self._fric_fixed = np.array([[fp.viscous, fp.coulomb] for fp in friction_params], float)
         self._surface_mocap = self.model.body("surface").mocapid[0] if scene != "free" else -1
         self._rng = np.random.default_rng(seed)
@@ -184,9 +189,9 @@ class Hand:
         self._ekf_x, self._ekf_P = ekf_initial_state(th, fr[:, 0], fr[:, 1])
         self._theta_prev = th.copy()
         self._vel_est = np.zeros(3 * n)
-        self._tau_s = (self._k_ctrl * (th - (q3 @ COUPLING.T).ravel()))
+        self._tau_s = self._k_ctrl * (th - (q3 @ COUPLING.T).ravel())
         self._tau_m_last = self._tau_s.copy()
-        self._qbar = np.array([self.chains.equilibrium(f, theta[f], self._k_ctrl[3 * f:3 * f + 3]) for f in range(n)])
+        self._qbar = np.array([self.chains.equilibrium(f, theta[f], self._k_ctrl[3 * f : 3 * f + 3]) for f in range(n)])
         self._gq = np.array([self.chains.holding_torque(f, DISTAL_MAP @ self._qbar[f]) for f in range(n)])
         self._x_theta = np.array([self.chains.tip_position(f, DISTAL_MAP @ self._qbar[f]) for f in range(n)])
         c = self.params.controller
@@ -259,7 +264,7 @@ class Hand:
         if stiffness is not None:
             k = np.asarray(stiffness, dtype=float)
             if k.shape in ((3,), (n, 3)) or k.ndim == 0:
-                K = np.einsum("fi,ij->fij", _as_float_array(k, "stiffness", (n, 3)), np.eye(3))
+                K = np.einsum("fi,ij->fij", _as_float_array(k, "stiffness", (n, 3), broadcast=True), np.eye(3))
             else:
                 K = _as_float_array(k, "stiffness", (n, 3, 3))
             if not np.allclose(K, np.swapaxes(K, 1, 2)) or np.any(np.linalg.eigvalsh(K) <= 0):
@@ -269,7 +274,7 @@ class Hand:
             xi = np.asarray(damping_ratio, dtype=float)
             if xi.ndim == 1 and xi.shape == (n,):
                 xi = xi[:, None]
-            xi = _as_float_array(xi, "damping_ratio", (n, 3))
+            xi = _as_float_array(xi, "damping_ratio", (n, 3), broadcast=True)
             if np.any(xi <= 0):
                 raise ValueError(f"damping_ratio must be > 0, got {xi}")
             self._xi_cmd = xi
@@ -281,8 +286,8 @@ class Hand:
         gravity compensation and the same torque loop — for comparisons with impedance control."""
         n = self.n
         self._pos_cmd = _as_float_array(theta_d, "theta_d", (n, 3))
-        self._kp = _as_float_array(kp, "kp", (n, 3))
-        self._kd = _as_float_array(kd, "kd", (n, 3))
+        self._kp = _as_float_array(kp, "kp", (n, 3), broadcast=True)
+        self._kd = _as_float_array(kd, "kd", (n, 3), broadcast=True)
         self._mode = _kernel.MODE_JOINT_POSITION
 
     def set_motor_torque(self, torque) -> None:
@@ -322,20 +327,77 @@ class Hand:
         lo, hi = m.actuator_ctrlrange[ix.actuator.ravel()].T
         t0 = d.time
         status, done = _kernel.run_ticks(
-            n_ticks, self.n_sub, self.dt, m._address, d._address, d.qpos, d.qvel, d.ctrl, d.xfrc_applied,
-            d.site_xpos, d.xipos,
-            ix.motor_qpos, ix.link_qpos, ix.link_dof, ix.motor_dof, ix.actuator, ix.tip_site, ix.distal_body,
-            ch.base_pos, ch.base_rot, ch.off, ch.axes, ch.com, ch.mass, ch.inertia, ch.tip, ch.gravity,
-            COUPLING, L_INV,
-            self._compliance, self._b_motor, c.inertia_scale * self._b_motor, np.ascontiguousarray(lo), np.ascontiguousarray(hi),
+            n_ticks,
+            self.n_sub,
+            self.dt,
+            m._address,
+            d._address,
+            d.qpos,
+            d.qvel,
+            d.ctrl,
+            d.xfrc_applied,
+            d.site_xpos,
+            d.xipos,
+            ix.motor_qpos,
+            ix.link_qpos,
+            ix.link_dof,
+            ix.motor_dof,
+            ix.actuator,
+            ix.tip_site,
+            ix.distal_body,
+            ch.base_pos,
+            ch.base_rot,
+            ch.off,
+            ch.axes,
+            ch.com,
+            ch.mass,
+            ch.inertia,
+            ch.tip,
+            ch.gravity,
+            COUPLING,
+            L_INV,
+            self._compliance,
+            self._b_motor,
+            c.inertia_scale * self._b_motor,
+            np.ascontiguousarray(lo),
+            np.ascontiguousarray(hi),
             c.singularity_damping,
-            np.ascontiguousarray(k_plant), res, noise,
-            self.observer == "ekf", self._ekf_x, self._ekf_P, q_proc, r_meas, o.sign_band, self._theta_prev,
-            self._fric_fixed, self.friction_compensation,
-            self._mode, self._xd_cmd, self._K_cmd, self._xi_cmd, self._xd, self._Kx, self._xi, alpha,
-            c.max_target_rate * self.dt, self._qbar, self._gq, self._pos_cmd, self._kp, self._kd, self._torque_cmd,
-            self._ext_force, bool(np.any(self._ext_force)),
-            self._vel_est, self._tau_m_last, self._tau_s, self._x_theta, 1 if record else 0, log_motor, log_finger,
+            np.ascontiguousarray(k_plant),
+            res,
+            noise,
+            self.observer == "ekf",
+            self._ekf_x,
+            self._ekf_P,
+            q_proc,
+            r_meas,
+            o.sign_band,
+            self._theta_prev,
+            self._fric_fixed,
+            self.friction_compensation,
+            self._mode,
+            self._xd_cmd,
+            self._K_cmd,
+            self._xi_cmd,
+            self._xd,
+            self._Kx,
+            self._xi,
+            alpha,
+            c.max_target_rate * self.dt,
+            self._qbar,
+            self._gq,
+            self._pos_cmd,
+            self._kp,
+            self._kd,
+            self._torque_cmd,
+            self._ext_force,
+            bool(np.any(self._ext_force)),
+            self._vel_est,
+            self._tau_m_last,
+            self._tau_s,
+            self._x_theta,
+            1 if record else 0,
+            log_motor,
+            log_finger,
         )
         mujoco.mj_forward(m, d)
         if status != _kernel.STATUS_OK:

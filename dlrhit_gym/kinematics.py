@@ -207,8 +207,20 @@ class FingerChains:
     def forward(self, f: int, q4: np.ndarray):
         """(R, P, A, C, x) of finger ``f`` at link joints ``q4``."""
         R, P, A, C, x = np.empty((3, 3, 3)), np.empty((3, 3)), np.empty((4, 3)), np.empty((3, 3)), np.empty(3)
-        finger_fk(np.asarray(q4, float), self.base_pos[f], self.base_rot[f], self.off[f], self.axes[f],
-                  self.com[f], self.tip[f], R, P, A, C, x)
+        finger_fk(
+            np.asarray(q4, float),
+            self.base_pos[f],
+            self.base_rot[f],
+            self.off[f],
+            self.axes[f],
+            self.com[f],
+            self.tip[f],
+            R,
+            P,
+            A,
+            C,
+            x,
+        )
         return R, P, A, C, x
 
     def tip_position(self, f: int, q4: np.ndarray) -> np.ndarray:
@@ -224,8 +236,20 @@ class FingerChains:
     def _dynamics(self, f: int, q4: np.ndarray, with_mass: bool):
         R, P, A, C, x = self.forward(f, q4)
         g, M = np.empty(4), np.empty((4, 4))
-        link_dynamics(self.mass[f], self.inertia[f], self.gravity, R, A, P, C, np.empty((3, 3, 4)),
-                      np.empty((4, 3)), g, M, with_mass)
+        link_dynamics(
+            self.mass[f],
+            self.inertia[f],
+            self.gravity,
+            R,
+            A,
+            P,
+            C,
+            np.empty((3, 3, 4)),
+            np.empty((4, 3)),
+            g,
+            M,
+            with_mass,
+        )
         return g, M
 
     def holding_torque(self, f: int, q4: np.ndarray) -> np.ndarray:

@@ -121,7 +121,8 @@ def hand_xml(p: HandParams | None = None) -> str:
             sensors.append(f'    <jointpos name="{f}_encoder_{mot}" joint="{f}_motor_{mot}"/>')
             sensors.append(f'    <tendonpos name="{f}_deflection_{mot}" tendon="{f}_spring_{mot}"/>')
         equalities.append(
-            f'    <joint name="{f}_coupling" class="dlrhit" joint1="{f}_distal" joint2="{f}_middle" polycoef="0 1 0 0 0"/>'
+            f'    <joint name="{f}_coupling" class="dlrhit" joint1="{f}_distal" joint2="{f}_middle"'
+            ' polycoef="0 1 0 0 0"/>'
         )
         excludes.append(f'    <exclude name="{f}_palm" body1="palm" body2="{f}_proximal"/>')
         sensors.append(f'    <framepos name="{f}_tip_pos" objtype="site" objname="{f}_tip"/>')
@@ -159,7 +160,7 @@ def hand_xml(p: HandParams | None = None) -> str:
       <inertial pos="0 0 0.05" mass="{lay.palm_mass:.9g}" diaginertia="1e-3 1e-3 1e-3"/>
       <geom name="palm" class="palm" pos="0 0 {lay.palm_half_size[2]:.9g}" size="{_v(lay.palm_half_size)}"/>
       <geom name="thumb_mount" class="palm" type="capsule" contype="0" conaffinity="0"
-            fromto="0.012 0.04 0.06 {_v(lay.base_position['thumb'])}" size="0.01"/>
+            fromto="0.012 0.04 0.06 {_v(lay.base_position["thumb"])}" size="0.01"/>
       <camera name="hand_view" pos="0.05 -0.35 -0.05" xyaxes="1 0 0 0 0.3 1" mode="fixed"/>{fingers}
 {rotors}
     </body>
@@ -195,7 +196,7 @@ def scene_xml(scene: str) -> str:
     if scene == "wall":
         extra = """
     <body name="surface" mocap="true" pos="0.1 0 0">
-      <geom name="surface" type="box" size="0.04 0.04 0.005" pos="0 0 -0.005" rgba="0.5 0.6 0.8 1"
+      <geom name="surface" type="box" size="0.015 0.015 0.005" pos="0 0 -0.005" rgba="0.5 0.6 0.8 1"
             solref="0.002 1" solimp="0.95 0.99 0.001" friction="0.8 0.005 0.0001"/>
       <site name="surface" size="0.003" rgba="0 0 1 1"/>
     </body>"""
@@ -226,7 +227,8 @@ def scene_xml(scene: str) -> str:
     <global offwidth="640" offheight="480"/>
   </visual>
   <asset>
-    <texture name="grid" type="2d" builtin="checker" rgb1="0.25 0.27 0.3" rgb2="0.3 0.32 0.35" width="256" height="256"/>
+    <texture name="grid" type="2d" builtin="checker" rgb1="0.25 0.27 0.3" rgb2="0.3 0.32 0.35"
+             width="256" height="256"/>
     <material name="grid" texture="grid" texrepeat="8 8"/>
   </asset>
   <worldbody>

@@ -1,0 +1,205 @@
+"""The Hand API and the closed loop: energy (24)–(25), static error, contact force against stiffness."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from dlrhit_gym import Hand, HandParams
+from dlrhit_gym.experiments import series_stiffness_force
+from dlrhit_gym.hand import SimulationUnstable
+from dlrhit_gym.kinematics import L_INV, joint_compliance
+from dlrhit_gym.params import COUPLING, DISTAL_MAP
+
+
+# ---------------------------------------------------------------- bad input
+@pytest.mark.parametrize(
+    ("kwargs", "word"),
+    [
+        ({"scene": "moon"}, "scene"),
+        ({"fingers": ("index", "pinky")}, "fingers"),
+        ({"fingers": "palm"}, "fingers"),
+        ({"observer": "kalman"}, "observer"),
+        ({"control_hz": 3000}, "control_hz"),
+        ({"control_hz": -5}, "control_hz"),
+    ],
+)
+def test_bad_constructor_arguments(kwargs, word):
+    with pytest.raises(ValueError, match=word):
+        Hand(**kwargs)
+
+
+def test_bad_targets_name_the_argument():
+    hand = Hand(fingers=("index", "middle"))
+    with pytest.raises(ValueError, match="x_d"):
+        hand.set_target(np.zeros((3, 3)))
+    with pytest.raises(ValueError, match="x_d"):
+        hand.set_target([[np.nan, 0, 0], [0, 0, 0]])
+    with pytest.raises(ValueError, match="stiffness"):
+        hand.set_target(hand.target, stiffness=[[100, -1, 100]] * 2)
+    with pytest.raises(ValueError, match="stiffness"):
+        hand.set_target(hand.target, stiffness=np.ones((2, 4)))
+    with pytest.raises(ValueError, match="damping_ratio"):
+        hand.set_target(hand.target, damping_ratio=0.0)
+    with pytest.raises(ValueError, match="force"):
+        hand.apply_tip_force(np.ones((1, 3)), 0.1)
+    with pytest.raises(ValueError, match="duration"):
+        hand.run(-1.0)
+    with pytest.raises(ValueError, match="surface"):
+        hand.set_surface([0, 0, 0], [0, 0, 1])
+
+
+def test_full_spd_stiffness_is_accepted():
+    hand = Hand(fingers=("index",))
+    K = np.array([[600.0, 100.0, 0.0], [100.0, 400.0, 50.0], [0.0, 50.0, 300.0]])
+    hand.set_target(hand.target, stiffness=K[None])
+    np.testing.assert_allclose(hand.stiffness[0], K)
+
+
+# ---------------------------------------------------------------- determinism and instability
+def test_same_seed_same_trajectory_different_seed_differs():
+    def tips(seed):
+        hand = Hand(fingers=("index",), seed=seed)
+        hand.set_target(hand.target + [[0.0, 0.0, -0.005]])
+        return hand.run(0.1, record=True).tip
+
+    np.testing.assert_array_equal(tips(3), tips(3))
+    assert not np.array_equal(tips(3), tips(4))
+
+
+def test_instability_raises_and_keeps_state_finite():
+    """A transmission far stiffer than the 200 µs step can integrate (ω t_s ≫ 2) must diverge cleanly."""
+    p = HandParams()
+    p = dataclasses.replace(p, drive=dataclasses.replace(p.drive, stiffness=(1e5, 1e5, 1e5)))
+    hand = Hand(fingers=("index",), params=p, seed=0)
+    hand.set_target(hand.target + [[0.0, 0.0, -0.003]])
+    with pytest.raises(SimulationUnstable):
+        hand.run(0.5)
+    assert hand.unstable_reason
+    with pytest.raises(SimulationUnstable):
+        hand.run(0.01)
+    hand.reset()
+    assert np.all(np.isfinite(hand.tip_position()))
+
+
+# ---------------------------------------------------------------- energy (24)–(25)
+def _lyapunov(hand: Hand, x_d: np.ndarray, K_x: float) -> float:
+    """V of (24) with gravity off: link and shaped-motor kinetic energy, springs, Cartesian spring."""
+    d, ix = hand.data, hand.index
+    q, qd = d.qpos[ix.link_qpos[0]], d.qvel[ix.link_dof[0]]
+    th, thd = d.qpos[ix.motor_qpos[0]], d.qvel[ix.motor_dof[0]]
+    M = hand.chains.mass_matrix(0, q)
+    B_theta = hand.params.controller.inertia_scale * np.asarray(hand.params.drive.inertia)
+    defl = COUPLING @ q[:3] - th
+    x = hand.chains.tip_position(0, DISTAL_MAP @ (L_INV @ th))  # x(θ), the motor-side fingertip
+    return float(
+        0.5 * qd @ M @ qd
+        + 0.5 * thd @ (B_theta * thd)
+        + 0.5 * defl @ (np.asarray(hand.params.drive.stiffness) * defl)
+        + 0.5 * K_x * np.sum((x - x_d) ** 2)
+    )
+
+
+def test_energy_does_not_grow_with_fixed_target_and_no_contact():
+    hand = Hand(fingers=("index",), seed=0, perfect_sensors=True, friction_compensation=False, observer="fd")
+    hand.model.opt.gravity[:] = 0.0
+    hand.chains.gravity[:] = 0.0
+    hand.reset()
+    K_x = 800.0
+    hand.set_target(hand.target, stiffness=[[K_x] * 3])
+    hand.apply_tip_force([[1.0, -0.5, 1.0]], 0.3)  # store energy in the springs, then let go
+    x_d = hand.target[0]
+    V = [_lyapunov(hand, x_d, K_x)]
+    for _ in range(150):
+        hand.run(0.002)
+        V.append(_lyapunov(hand, x_d, K_x))
+    V = np.array(V)
+    assert V[0] > 1e-4  # something to dissipate
+    assert np.max(np.diff(V)) < 1e-3 * V[0]  # non-increasing up to discretization
+    assert V[-1] < 0.05 * V[0]
+
+
+# ---------------------------------------------------------------- static error after release (Fig. 4)
+def _friction_band_bound(hand: Hand, K_x: float) -> float:
+    """Largest static error friction can leave: motor torque errors up to α B_θ/B, mapped through the
+    Cartesian stiffness, |δx| ≤ ‖(J_θᵀ K_x)⁻¹‖₁ · α B_θ/B per axis (the paper's torque loop scales friction)."""
+    p = hand.params
+    q4 = DISTAL_MAP @ L_INV @ hand.motor_positions()[0]
+    J_theta = hand.chains.tip_jacobian(0, q4) @ DISTAL_MAP @ L_INV
+    alpha = np.asarray(p.drive.coulomb) * p.controller.inertia_scale
+    return float(np.max(np.abs(np.linalg.inv(J_theta.T * K_x)) @ alpha))
+
+
+@pytest.mark.parametrize("compensation", [True, False])
+def test_static_error_after_release(compensation):
+    K_x = 500.0
+    hand = Hand(fingers=("index",), seed=1, friction_compensation=compensation)
+    hand.set_target(hand.target, stiffness=[[K_x] * 3])
+    x_d = hand.target[0]
+    bound = _friction_band_bound(hand, K_x)
+    worst = np.zeros(3)
+    for push in ([1.5, 0, 0], [0, -1.5, 0], [0, 0, 1.5], [-1.0, 1.0, -1.0]):
+        hand.apply_tip_force([push], 0.3)
+        assert np.linalg.norm(hand.tip_position()[0] - x_d) > 1e-3  # the push really moved it
+        hand.run(1.0)
+        worst = np.maximum(worst, np.abs(hand.tip_position()[0] - x_d))
+    assert np.all(worst < bound * 1.1)
+    if compensation:
+        assert np.all(worst < 2e-4)  # the paper: < 0.2 mm in x, y and z
+
+
+def test_displacement_under_a_tip_force_matches_the_series_compliance():
+    """Under a steady force F the tip yields by (K_x⁻¹ + J (LᵀKL)⁻¹ Jᵀ) F (controller spring in series with
+    the joint springs), up to the friction band."""
+    K_x = 400.0
+    hand = Hand(fingers=("index",), seed=0)
+    hand.set_target(hand.target, stiffness=[[K_x] * 3])
+    x_d = hand.target[0]
+    F = np.array([0.8, 0.4, -0.6])
+    hand.apply_tip_force([F], 0.6)
+    q4 = hand.joint_positions()[0]
+    J = hand.chains.tip_jacobian(0, q4) @ DISTAL_MAP
+    predicted = (np.eye(3) / K_x + J @ joint_compliance(hand.params.drive.stiffness) @ J.T) @ F
+    measured = hand.tip_position()[0] - x_d
+    assert np.abs(measured - predicted).max() < _friction_band_bound(hand, K_x) * 1.2
+    assert np.linalg.norm(measured) > 2e-3
+
+
+# ---------------------------------------------------------------- wall contact (Fig. 3)
+def _press(K_x: float, penetration: float):
+    hand = Hand(scene="wall", fingers=("index",), seed=0)
+    n, x0 = hand.surface.normal, hand.target[0]
+    gap = float(n @ (x0 - hand.surface.point))
+    hand.set_target(x0[None], stiffness=[[K_x] * 3])
+    for s in np.linspace(0, 1, 50):
+        hand.set_target((x0 - n * (gap + penetration) * s)[None])
+        hand.run(0.01)
+    hand.run(0.5)
+    force = hand.tip_force()[0]
+    q4 = DISTAL_MAP @ L_INV @ hand.motor_positions()[0]
+    J_theta = hand.chains.tip_jacobian(0, q4) @ DISTAL_MAP @ L_INV
+    p = hand.params
+    alpha = np.asarray(p.drive.coulomb) * p.controller.inertia_scale
+    band = float(np.abs(np.linalg.solve(J_theta, n)) @ alpha)  # |nᵀ J_θ⁻ᵀ e| for motor torque errors |e| ≤ α B_θ/B
+    return float(force @ n), series_stiffness_force(hand, 0, n, penetration, K_x), band, hand
+
+
+@pytest.mark.parametrize("K_x", [300.0, 800.0])
+def test_steady_wall_force_matches_the_commanded_stiffness(K_x):
+    penetration = 0.003
+    f_n, predicted, band, hand = _press(K_x, penetration)
+    assert f_n > 0.3 * K_x * penetration  # in contact, pressing
+    # force / (K_x · penetration) is near 1: below it by the joint springs in series and the friction band
+    assert predicted <= K_x * penetration
+    assert abs(f_n - predicted) < band + 0.1 * predicted
+    assert 0.5 < f_n / (K_x * penetration) <= 1.05
+    # the true fingertip stays on the (rigid) surface
+    assert abs(hand.surface.normal @ (hand.tip_position()[0] - hand.surface.point)) < 5e-4
+
+
+def test_larger_stiffness_presses_harder():
+    f_soft = _press(300.0, 0.003)[0]
+    f_stiff = _press(900.0, 0.003)[0]
+    assert f_stiff > 1.8 * f_soft
