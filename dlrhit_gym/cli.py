@@ -19,6 +19,10 @@ def _parser() -> argparse.ArgumentParser:
     ip.add_argument("--duration", type=float, default=4.0, help="excitation time per motor [s]")
     ip.add_argument("--seed", type=int, default=0)
     ip.add_argument("--json", action="store_true", help="print the result as one JSON object on the last line")
+
+    bp = sub.add_parser("bench", help="benchmarks: `bench gains ...` (see `dlrhit-gym bench gains --help`)")
+    bp.add_argument("which", choices=("gains", "throughput"), help="which benchmark")
+    bp.add_argument("rest", nargs=argparse.REMAINDER, help="options of that benchmark")
     return ap
 
 
@@ -32,6 +36,13 @@ def main(argv: list[str] | None = None) -> int:
         from .experiments import identify_cli
 
         identify_cli(args.fingers, duration=args.duration, seed=args.seed, as_json=args.json)
+    elif args.command == "bench":
+        if args.which == "gains":
+            from .benchmarks.gains import main as bench_main
+        else:
+            from .benchmarks.throughput import main as bench_main
+        result = bench_main(args.rest)
+        return result if isinstance(result, int) else 0
     return 0
 
 
