@@ -100,6 +100,7 @@ def run_ticks(
     max_step,
     qbar,
     gq,
+    eig_warm,
     pos_cmd,
     kp,
     kd,
@@ -214,7 +215,7 @@ def run_ticks(
                         for bb in range(4):
                             M3[min(a, 2), min(bb, 2)] += M4[a, bb]
                     cartesian_inertia(J3, M3, eps, Lam, work)
-                    double_diagonalization(Lam, Kx[f], xi[f], D, work)
+                    double_diagonalization(Lam, Kx[f], xi[f], D, work, eig_warm[f])
                     impedance_torque(Jth, x, xd[f], Kx[f], D, v3, g_bar, u)
                 else:  # MODE_JOINT_POSITION: PD on motor positions with gravity compensation
                     for m in range(3):

@@ -201,6 +201,7 @@ class Hand:
         self._Kx = self._K_cmd.copy()
         self._xi_cmd = np.full((n, 3), c.damping_ratio)
         self._xi = self._xi_cmd.copy()
+        self._eig_warm = np.tile(np.eye(3), (n, 1, 1))  # damping-design eigenvectors, warm start
         self._mode = _kernel.MODE_IMPEDANCE
         self._pos_cmd = theta.copy()
         self._kp = np.zeros((n, 3))
@@ -385,6 +386,7 @@ class Hand:
             c.max_target_rate * self.dt,
             self._qbar,
             self._gq,
+            self._eig_warm,
             self._pos_cmd,
             self._kp,
             self._kd,

@@ -16,14 +16,21 @@ from .linalg3 import inv3, matmul
 def symmetric_eig3(a, w, V):
     """Eigen-decomposition of a symmetric 3×3 ``a`` by cyclic Jacobi rotations: ``a = V diag(w) Vᵀ``.
 
-    ``a`` is overwritten (it ends diagonal).
+    ``V`` holds an initial guess of the eigenvectors on entry (the identity, or last tick's result: the
+    matrix changes little between ticks, so one sweep usually suffices); ``a`` is overwritten.
     """
-    V[:, :] = 0.0
+    t0 = np.empty((3, 3))
+    for i in range(3):  # a ← Vᵀ a V
+        for j in range(3):
+            t0[i, j] = a[i, 0] * V[0, j] + a[i, 1] * V[1, j] + a[i, 2] * V[2, j]
     for i in range(3):
-        V[i, i] = 1.0
+        for j in range(i, 3):
+            acc = V[0, i] * t0[0, j] + V[1, i] * t0[1, j] + V[2, i] * t0[2, j]
+            a[i, j] = acc
+            a[j, i] = acc
     for _ in range(12):
         off = a[0, 1] * a[0, 1] + a[0, 2] * a[0, 2] + a[1, 2] * a[1, 2]
-        if off < 1e-30 * (a[0, 0] * a[0, 0] + a[1, 1] * a[1, 1] + a[2, 2] * a[2, 2]) + 1e-300:
+        if off < 1e-24 * (a[0, 0] * a[0, 0] + a[1, 1] * a[1, 1] + a[2, 2] * a[2, 2]) + 1e-300:
             break
         for p in range(2):
             for q in range(p + 1, 3):
@@ -66,7 +73,7 @@ def cholesky3(A, C):
 
 
 @njit(cache=True)
-def double_diagonalization(Lam, Kx, xi, D, work):
+def double_diagonalization(Lam, Kx, xi, D, work, W):
     """Damping matrix D_x by double diagonalization (Albu-Schäffer et al. 2003; the paper's Sec. 5).
 
     With ``Λ = C Cᵀ`` and ``C⁻¹ K_x C⁻ᵀ = W diag(λ) Wᵀ``, the generalized eigenvectors
@@ -74,10 +81,11 @@ def double_diagonalization(Lam, Kx, xi, D, work):
     ``D_x = Λ V diag(2 ξ √λ) Vᵀ Λ = C W diag(2 √λ) Wᵀ Cᵀ`` (for ξ = 1) gives every mode of
     ``Λ ẍ + D_x ẋ + K_x x = 0`` the damping ratio 1.  Per-axis damping ratios ``xi`` (3,) scale it as
     ``diag(√ξ) D_x diag(√ξ)``, which is exactly double diagonalization when all ξ are equal.
-    ``work`` is a (7,3,3) scratch array.
+    ``work`` is a (7,3,3) scratch array; ``W`` (3,3) the eigenvectors of the last call (warm start),
+    updated in place.
     """
-    C, Ci, T, A, W, CW = work[0], work[1], work[2], work[3], work[4], work[5]
-    w = work[6, 0]
+    C, Ci, T, A, CW = work[0], work[1], work[2], work[3], work[5]
+    w, sq = work[6, 0], work[6, 1]
     cholesky3(Lam, C)
     inv3(C, Ci)
     matmul(Ci, Kx, T)
@@ -90,10 +98,11 @@ def double_diagonalization(Lam, Kx, xi, D, work):
     matmul(C, W, CW)
     for k in range(3):
         w[k] = 2.0 * np.sqrt(max(w[k], 0.0))
+        sq[k] = np.sqrt(xi[k])
     for i in range(3):
         for j in range(i, 3):
             acc = CW[i, 0] * w[0] * CW[j, 0] + CW[i, 1] * w[1] * CW[j, 1] + CW[i, 2] * w[2] * CW[j, 2]
-            acc *= np.sqrt(xi[i] * xi[j])
+            acc *= sq[i] * sq[j]
             D[i, j] = acc
             D[j, i] = acc
 

@@ -30,7 +30,7 @@ def test_double_diagonalization_gives_xi_in_every_mode(xi):
     for _ in range(20):
         lam, K = _random_spd(rng, 0.05), _random_spd(rng, 800.0)
         D = np.empty((3, 3))
-        double_diagonalization(lam, K, np.full(3, xi), D, np.empty((7, 3, 3)))
+        double_diagonalization(lam, K, np.full(3, xi), D, np.empty((7, 3, 3)), np.eye(3))
         ratios, Dm = _modal_damping_ratios(lam, K, D)
         np.testing.assert_allclose(ratios, xi, rtol=1e-9)
         # modes decoupled: the damping is diagonal in the modal basis
@@ -43,8 +43,8 @@ def test_per_axis_damping_ratios_scale_symmetrically():
     lam, K = _random_spd(rng, 0.05), np.diag([300.0, 600.0, 900.0])
     xi = np.array([0.4, 0.9, 1.3])
     D, D1 = np.empty((3, 3)), np.empty((3, 3))
-    double_diagonalization(lam, K, xi, D, np.empty((7, 3, 3)))
-    double_diagonalization(lam, K, np.ones(3), D1, np.empty((7, 3, 3)))
+    double_diagonalization(lam, K, xi, D, np.empty((7, 3, 3)), np.eye(3))
+    double_diagonalization(lam, K, np.ones(3), D1, np.empty((7, 3, 3)), np.eye(3))
     np.testing.assert_allclose(D, np.sqrt(np.outer(xi, xi)) * D1, rtol=1e-12)
     assert np.all(np.linalg.eigvalsh(D) > 0)
 
@@ -53,7 +53,7 @@ def test_jacobi_eigensolver():
     rng = np.random.default_rng(4)
     for _ in range(50):
         A = _random_spd(rng, 1.0) - 1.5 * np.eye(3)  # also indefinite
-        w, V = np.empty(3), np.empty((3, 3))
+        w, V = np.empty(3), np.linalg.qr(rng.normal(size=(3, 3)))[0]  # any orthonormal start
         symmetric_eig3(A.copy(), w, V)
         np.testing.assert_allclose(V @ np.diag(w) @ V.T, A, atol=1e-12)
         np.testing.assert_allclose(np.sort(w), np.linalg.eigvalsh(A), atol=1e-12)
@@ -76,7 +76,7 @@ def test_cartesian_inertia_is_bounded_at_the_stretched_finger():
     bound = 3.0 / (eps * np.trace(inv))  # λ_max(Λ) ≤ 1 / ε̄
     assert np.all(np.isfinite(lam)) and np.linalg.eigvalsh(lam).max() <= bound * (1 + 1e-9)
     D = np.empty((3, 3))
-    double_diagonalization(lam, np.eye(3) * 500.0, np.full(3, 0.7), D, np.empty((7, 3, 3)))
+    double_diagonalization(lam, np.eye(3) * 500.0, np.full(3, 0.7), D, np.empty((7, 3, 3)), np.eye(3))
     assert np.all(np.isfinite(D))
 
 
