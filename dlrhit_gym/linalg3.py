@@ -7,16 +7,6 @@ from numba import njit
 
 
 @njit(cache=True)
-def matvec(M, v, out):
-    """out = M v (M: r×c)."""
-    for i in range(M.shape[0]):
-        acc = 0.0
-        for k in range(M.shape[1]):
-            acc += M[i, k] * v[k]
-        out[i] = acc
-
-
-@njit(cache=True)
 def matTvec(M, v, out):
     """out = Mᵀ v."""
     for i in range(M.shape[1]):
