@@ -71,8 +71,15 @@ def _run(args: argparse.Namespace) -> int:
     elif args.command == "evaluate":
         from .training import evaluate, print_evaluation
 
-        res = evaluate(args.task, policy=args.policy, baseline=args.baseline, scripted=args.scripted,
-                       episodes=args.episodes, seed=args.seed, video=args.video)
+        res = evaluate(
+            args.task,
+            policy=args.policy,
+            baseline=args.baseline,
+            scripted=args.scripted,
+            episodes=args.episodes,
+            seed=args.seed,
+            video=args.video,
+        )
         print_evaluation(res, as_json=args.json)
     elif args.command == "bench":
         if args.which == "gains":

@@ -15,12 +15,12 @@ import json
 import shlex
 import sys
 import time
-import tomllib
 from importlib import resources
 from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
+import tomllib
 
 TASKS = ("FingerReach", "FingerPress", "FingerSlide", "HandReach", "HandGrasp")
 ALGOS = ("sac", "ppo")
@@ -111,10 +111,18 @@ def train(
     per_env = max(1, eval_every // n_envs)
     callbacks = CallbackList(
         [
-            EvalCallback(eval_env, n_eval_episodes=eval_episodes, eval_freq=per_env, log_path=str(out),
-                         best_model_save_path=str(out), deterministic=True, verbose=0),
-            CheckpointCallback(save_freq=max(per_env, steps // (5 * n_envs)), save_path=str(out / "checkpoints"),
-                               name_prefix="model"),
+            EvalCallback(
+                eval_env,
+                n_eval_episodes=eval_episodes,
+                eval_freq=per_env,
+                log_path=str(out),
+                best_model_save_path=str(out),
+                deterministic=True,
+                verbose=0,
+            ),
+            CheckpointCallback(
+                save_freq=max(per_env, steps // (5 * n_envs)), save_path=str(out / "checkpoints"), name_prefix="model"
+            ),
         ]
     )
     t0 = time.perf_counter()
@@ -134,7 +142,9 @@ def write_learning_curve(out: Path, title: str, wall_time_s: float | None = None
         return
     ev = np.load(path)
     steps, returns = ev["timesteps"], ev["results"]
-    success = ev["successes"].mean(axis=1) if "successes" in ev and ev["successes"].size else np.full(len(steps), np.nan)
+    success = (
+        ev["successes"].mean(axis=1) if "successes" in ev and ev["successes"].size else np.full(len(steps), np.nan)
+    )
     rows = ["timesteps,mean_return,std_return,success_rate"]
     rows += [f"{s},{r.mean():.6g},{r.std():.6g},{p:.4g}" for s, r, p in zip(steps, returns, success, strict=True)]
     (out / "learning_curve.csv").write_text("\n".join(rows) + "\n")
@@ -264,7 +274,9 @@ def write_video(path: Path, frames: list[np.ndarray], fps: float) -> None:
     try:
         import imageio.v3 as iio
     except ImportError:
-        raise ValueError(f"--video {path}: only .gif is supported without imageio; pip install imageio[ffmpeg]") from None
+        raise ValueError(
+            f"--video {path}: only .gif is supported without imageio; pip install imageio[ffmpeg]"
+        ) from None
     iio.imwrite(path, np.stack(frames), fps=fps)
 
 
