@@ -1,5 +1,6 @@
 """dlrhit-gym: the elastic-joint DLR/HIT Hand II in MuJoCo with the paper's Cartesian impedance controller."""
 
+from . import envs  # noqa: F401  (registers the Gymnasium tasks)
 from .friction import FrictionParams
 from .hand import Hand
 from .params import FINGERS, HandParams

@@ -232,17 +232,23 @@ def evaluate(
         obs, info = env.reset(seed=seed + ep)
         if scripted:
             act.reset()
-        done, total, infos = False, 0.0, []
+        done, total, infos, work = False, 0.0, [], 0.0
+        hand = env.unwrapped.hand
+        theta = hand.motor_positions()
         while not done:
             obs, reward, terminated, truncated, info = env.step(act(obs))
             total += float(reward)
             infos.append(info)
             done = terminated or truncated
+            # motor work, sampled at the policy rate: Σ |τ_m| |Δθ| over the motors [J]
+            new = hand.motor_positions()
+            work += float(np.sum(np.abs(hand.data.ctrl[hand.index.actuator]) * np.abs(new - theta)))
+            theta = new
             if video and ep == 0:
                 frames.append(env.render())
         returns.append(total)
         successes.append(bool(info.get("is_success", False)))
-        metrics.append(_episode_metrics(infos))
+        metrics.append({**_episode_metrics(infos), "motor_work_j": work})
     env.close()
     keys = sorted({k for m in metrics for k in m})
     result = {

@@ -1,0 +1,50 @@
+"""Gymnasium environments of the DLR/HIT Hand II under the paper's Cartesian impedance controller.
+
+Importing this package registers the tasks::
+
+    import gymnasium as gym
+    import dlrhit_gym.envs  # noqa: F401  (``import dlrhit_gym`` does it too)
+    env = gym.make("DLRHit/FingerPress-v0", impedance_mode="variable_kp")
+
+==============================  =======  ========  ============================================  =========
+id                              fingers  scene     task                                          steps
+==============================  =======  ========  ============================================  =========
+``DLRHit/FingerReach-v0``       index    free      fingertip to a random reachable point (2 mm)  50 (2 s)
+``DLRHit/FingerPress-v0``       index    wall      press a tilted, shifted wall with F* ∈ [1,5] N  75 (3 s)
+``DLRHit/FingerSlide-v0``       index    table     wipe 3–5 cm along the table holding 2 ± 0.3 N  100 (4 s)
+``DLRHit/HandReach-v0``         all 5    free      15-D fingertip goal, sparse reward (HER)      50 (2 s)
+``DLRHit/HandReachDense-v0``    all 5    free      the same with the dense reward −‖Δ‖           50 (2 s)
+``DLRHit/HandGrasp-v0``         all 5    table     grasp, support drops, push; hold 1 s          90 (3.6 s)
+==============================  =======  ========  ============================================  =========
+
+The action/observation layout shared by all tasks is documented in :mod:`dlrhit_gym.envs.base`; each
+task class documents its goal, reward and success.  Episode lengths are Gymnasium ``TimeLimit``\\ s at the
+default ``policy_hz=25``; with another ``policy_hz`` pass ``max_episode_steps=round(seconds * policy_hz)``.
+"""
+
+from __future__ import annotations
+
+from gymnasium.envs.registration import register, registry
+
+from .base import CONTROLS, IMPEDANCE_MODES, RANDOMIZATION, TARGET_MODES, DLRHitEnv
+
+ENV_IDS: dict[str, tuple[str, int, dict]] = {
+    "DLRHit/FingerReach-v0": ("dlrhit_gym.envs.finger_reach:FingerReachEnv", 50, {}),
+    "DLRHit/FingerPress-v0": ("dlrhit_gym.envs.finger_press:FingerPressEnv", 75, {}),
+    "DLRHit/FingerSlide-v0": ("dlrhit_gym.envs.finger_slide:FingerSlideEnv", 100, {}),
+    "DLRHit/HandReach-v0": ("dlrhit_gym.envs.hand_reach:HandReachEnv", 50, {"reward_type": "sparse"}),
+    "DLRHit/HandReachDense-v0": ("dlrhit_gym.envs.hand_reach:HandReachEnv", 50, {"reward_type": "dense"}),
+    "DLRHit/HandGrasp-v0": ("dlrhit_gym.envs.hand_grasp:HandGraspEnv", 90, {}),
+}
+"""id → (entry point, max_episode_steps at 25 Hz, default kwargs)."""
+
+
+def _register() -> None:
+    for env_id, (entry_point, steps, kwargs) in ENV_IDS.items():
+        if env_id not in registry:
+            register(id=env_id, entry_point=entry_point, max_episode_steps=steps, kwargs=dict(kwargs))
+
+
+_register()
+
+__all__ = ["CONTROLS", "ENV_IDS", "IMPEDANCE_MODES", "RANDOMIZATION", "TARGET_MODES", "DLRHitEnv"]

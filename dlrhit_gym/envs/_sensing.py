@@ -1,0 +1,96 @@
+"""Sensor-side fingertip force estimates for the observations, compiled and batched over fingers.
+
+The same quasi-static estimate as :meth:`dlrhit_gym.Hand.estimated_tip_force` — the links balance
+``Lᵀ τ_s + J_qᵀ F = g``, hence ``J_θ(q̄)ᵀ F = ḡ(θ) − τ_s`` with q̄(θ) the gravity equilibrium of the
+encoder readings — for all fingers in one call (an env step must stay cheap beside the 5 kHz loop), and
+optionally with the Jacobian at the point where a surface of known normal touches the fingertip capsule
+instead of at the pad point (under friction the moment arm matters).  Only sensor readings (encoders,
+torque sensors) and the robot's own model go in.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from ..kinematics import finger_fk, fold_distal, gravity_equilibrium_step, link_dynamics, point_jacobian
+
+_ITERATIONS = 3  # fixed-point steps of q̄(θ) from q = L⁻¹θ; each contracts the error by about 1e-3
+
+
+@njit(cache=True)
+def force_estimates(
+    theta,
+    tau_s,
+    normals,
+    tip_length,
+    tip_radius,
+    base_pos,
+    base_rot,
+    off,
+    axes,
+    com,
+    mass,
+    inertia,
+    tip,
+    gravity,
+    compliance,
+    L_inv,
+    out,
+):
+    """Estimated contact force (n,3) [N, world, on the finger] into ``out``.
+
+    ``theta``, ``tau_s`` (n,3): encoder and torque-sensor readings.  ``normals`` (n,3): where a row is zero
+    the force is taken to act at the pad point (as the Hand's estimate); otherwise at the point of the
+    fingertip capsule (``tip_length``, ``tip_radius``) lowest along that unit normal.
+    """
+    n = theta.shape[0]
+    R = np.empty((3, 3, 3))
+    P = np.empty((3, 3))
+    A = np.empty((4, 3))
+    C = np.empty((3, 3))
+    x = np.empty(3)
+    Jc = np.empty((3, 3, 4))
+    IA = np.empty((4, 3))
+    M4 = np.empty((4, 4))
+    g4 = np.empty(4)
+    q4 = np.empty(4)
+    J4 = np.empty((3, 4))
+    Jth = np.empty((3, 3))
+    qbar = np.empty(3)
+    p = np.empty(3)
+    b = np.empty(3)
+    for f in range(n):
+        for i in range(3):
+            qbar[i] = L_inv[i, 0] * theta[f, 0] + L_inv[i, 1] * theta[f, 1] + L_inv[i, 2] * theta[f, 2]
+        for it in range(_ITERATIONS + 1):
+            fold_distal(qbar, q4)
+            finger_fk(q4, base_pos[f], base_rot[f], off[f], axes[f], com[f], tip[f], R, P, A, C, x)
+            link_dynamics(mass[f], inertia[f], gravity, R, A, P, C, Jc, IA, g4, M4, False)
+            if it < _ITERATIONS:
+                gravity_equilibrium_step(theta[f], g4, compliance[f], L_inv, qbar)
+        nrm = normals[f]
+        if nrm[0] == 0.0 and nrm[1] == 0.0 and nrm[2] == 0.0:
+            p[:] = x
+        else:  # capsule from the distal joint P[2] along the link axis R[2][:, 0]
+            ax = R[2, 0, 0] * nrm[0] + R[2, 1, 0] * nrm[1] + R[2, 2, 0] * nrm[2]
+            s = tip_length if ax < 0.0 else 0.0
+            for k in range(3):
+                p[k] = P[2, k] + s * R[2, k, 0] - tip_radius * nrm[k]
+        point_jacobian(p, 2, A, P, J4)
+        # J_θ = J4 S L⁻¹ (S folds the distal joint onto the middle one)
+        for r in range(3):
+            j0, j1, j2 = J4[r, 0], J4[r, 1], J4[r, 2] + J4[r, 3]
+            for c in range(3):
+                Jth[r, c] = j0 * L_inv[0, c] + j1 * L_inv[1, c] + j2 * L_inv[2, c]
+        # b = ḡ(θ) − τ_s, ḡ = L⁻ᵀ Sᵀ g
+        g0, g1, g2 = g4[0], g4[1], g4[2] + g4[3]
+        for c in range(3):
+            b[c] = L_inv[0, c] * g0 + L_inv[1, c] * g1 + L_inv[2, c] * g2 - tau_s[f, c]
+        # damped least squares of J_θᵀ F = b: (J_θ J_θᵀ + λ I) F = J_θ b
+        G = Jth @ Jth.T
+        lam = 1e-6 * (G[0, 0] + G[1, 1] + G[2, 2])
+        for k in range(3):
+            G[k, k] += lam
+        out[f] = np.linalg.solve(G, Jth @ b)
+    return out

@@ -1,0 +1,877 @@
+"""Shared base of the DLR/HIT Hand II environments: action mapping, observations, randomisation, rendering.
+
+One env step holds the policy's command for ``1 / policy_hz`` seconds while :class:`~dlrhit_gym.Hand` runs
+the paper's 5 kHz loop (sensors → EKF → Cartesian impedance law (22) → torque loop (7)–(9) → ``mj_step``)
+on that command.  The task subclasses only say where the hand starts, what the goal is, and how the
+result is scored; they never touch the controller.
+
+Action of one finger (``control="impedance"``), all components in [−1, 1], fingers concatenated in model
+order (thumb, index, middle, ring, little — only the task's fingers)::
+
+    [ x_d (3) | stiffness (3, "variable_kp" and "variable") | damping ratio (3, "variable" only) ]
+
+========================  ====  ============================================================================
+component                 size  meaning of a ∈ [−1, 1]
+========================  ====  ============================================================================
+x_d, ``target_mode``      3     "delta": x_d ← x_d + a · ``max_target_step`` (default 5 mm per step);
+                                "absolute": x_d = lo + (a + 1)/2 · (hi − lo) in the task's reachable box.
+                                Either way x_d is clipped to the box (world frame, m).
+stiffness K_x             3     diagonal of K_x (world axes), log scale: K = K_min · (K_max/K_min)^((a+1)/2),
+                                default [K_min, K_max] = [50, 2000] N/m.  "fixed": ``stiffness`` kwarg.
+damping ratio ξ           3     ξ = ξ_min + (a + 1)/2 · (ξ_max − ξ_min), default [0.3, 1.5] (double
+                                diagonalization).  Otherwise the ``damping_ratio`` kwarg (0.7).
+========================  ====  ============================================================================
+
+Jumps in x_d and K_x never jump the torque: the Hand filters both inside the 5 kHz loop (first order,
+``params.controller.target_time_constant``) and rate-limits x_d (``max_target_rate``).
+
+``control="joint_position"``: 3 per finger, motor-position targets θ_d = L q_d with q_d = (abduction,
+flexion, middle): "absolute" maps a onto the joint limits, "delta" moves q_d by a · ``max_joint_step``
+rad; PD gains ``joint_kp``, ``joint_kd`` on the motors with gravity compensation and the same torque loop.
+``control="motor_torque"``: 3 per finger, τ_m = a · (motor torque limit), straight to the motors.
+
+Observation of one finger (what the real hand senses, plus its own command), then the task's extras:
+
+==================  ====  =====================================================================  ========
+component           size  meaning                                                                unit
+==================  ====  =====================================================================  ========
+motor_position      3     encoder readings θ (motor coordinates middle, a, b)                    rad
+motor_velocity      3     the observer's θ̇ (EKF (31)–(37) or finite differences)                 rad/s
+joint_torque        3     torque-sensor readings τ_s = K (θ − L q) + noise                        N·m
+tip_position        3     fingertip x(q̄(θ)) from the encoders (the controller's estimate)        m
+tip_force           3     contact force on the fingertip estimated from τ_s (quasi-static)       N
+command             9|3   impedance: x_d (3, m), K_x diagonal (3, log-normalised as the action:
+                          −1 ↔ K_min, +1 ↔ K_max), ξ (3); joint_position: θ_d (3, rad);
+                          motor_torque: τ_m command (3, N·m)
+==================  ====  =====================================================================  ========
+
+``privileged=True`` appends, per finger, the TRUE fingertip position (3, m) and TRUE contact force (3, N),
+then the task's privileged extras (surface pose, object state).  ``env.unwrapped.observation_layout``
+maps every component name (``"index/joint_torque"``, ``"goal"``, ...) to its slice.  The observation is a
+float64 Box with generous physical bounds (±1 m, ±100 N, ±1000 rad/s, ...); values are clipped to them,
+which only ever acts on a state about to be declared unstable.  The contact tasks sample the TRUE contact
+force at 250 Hz inside each step (``force_sample_hz``) for their peak-force and force-band checks.
+
+Domain randomisation (``randomize=True``) draws per episode the plant's transmission stiffness, motor
+Coulomb and viscous friction, link masses and inertias, torque-sensor noise and contact friction within
+:data:`RANDOMIZATION` (all ranges are estimates); the controller keeps its nominal model, as on a robot.
+
+``info`` on every step: ``tip_pos`` (TRUE, (n,3) m), ``tip_force`` (TRUE contact force, (n,3) N), ``x_d``
+((n,3) m, commanded), ``stiffness`` ((n,3) diagonal N/m), ``damping_ratio`` ((n,3)), ``is_success`` and the
+task's metrics; ``sim_unstable`` (the reason) when the simulation diverged.
+
+A diverging simulation (:class:`~dlrhit_gym.hand.SimulationUnstable`) ends the episode with
+``truncated=True``, ``info["sim_unstable"]``, the last finite observation and the last reward; call
+``reset()``.
+"""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+import importlib
+import math
+import os
+import sys
+import warnings
+
+import gymnasium as gym
+import mujoco
+import numpy as np
+from gymnasium import spaces
+
+from ..hand import Hand, SimulationUnstable
+from ..kinematics import L_INV, joint_compliance
+from ..params import COUPLING, DISTAL_MAP, HandParams
+from ._sensing import force_estimates
+
+CONTROLS = ("impedance", "joint_position", "motor_torque")
+IMPEDANCE_MODES = ("fixed", "variable_kp", "variable")
+TARGET_MODES = ("delta", "absolute")
+RENDER_MODES = ("human", "rgb_array")
+
+POSITION_BOUND = 1.0  # m: every position in the observation lies within ±1 m of the world origin
+FORCE_BOUND = 100.0  # N: ten times the hand's fingertip force
+FINGER_OBS_BOUNDS: dict[str, tuple[float, float]] = {
+    "motor_position": (-10.0, 10.0),  # rad (motor coordinates span about ±2.6 rad)
+    "motor_velocity": (-1e3, 1e3),  # rad/s: the Hand declares the simulation unstable beyond 1000 rad/s
+    "joint_torque": (-50.0, 50.0),  # N·m (motor torque limits 0.6–1.2 N·m)
+    "tip_position": (-POSITION_BOUND, POSITION_BOUND),
+    "tip_force": (-FORCE_BOUND, FORCE_BOUND),
+}
+
+# Domain randomisation (``randomize=True``): multiplicative factors drawn uniformly per episode.  Every
+# range is an estimate [E] — no identification data of the real hand is public; they cover the spread of
+# the estimates in params.py.  The controller keeps its nominal model (hand.params), as on a real robot.
+RANDOMIZATION: dict[str, tuple[float, float]] = {
+    "transmission_stiffness": (0.8, 1.2),  # K of each elastic transmission (plant)
+    "motor_coulomb": (0.5, 1.5),  # α, dry friction of each motor
+    "motor_viscous": (0.5, 1.5),  # β, viscous friction of each motor
+    "link_mass": (0.85, 1.15),  # mass and inertia of each link body
+    "torque_noise": (0.5, 2.0),  # standard deviation of the joint torque sensors
+    "contact_friction": (0.7, 1.3),  # sliding friction of fingertips, surface and objects
+}
+
+
+def check_choice(name: str, value, choices) -> None:
+    """ValueError listing the valid choices when ``value`` is not one of them."""
+    if isinstance(value, str) and value in choices:
+        return
+    raise ValueError(f"{name} must be one of {tuple(choices)}, got {value!r}")
+
+
+def _positive(name: str, value) -> float:
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a positive number, got {value!r}") from None
+    if not math.isfinite(v) or v <= 0:
+        raise ValueError(f"{name} must be a positive finite number, got {value!r}")
+    return v
+
+
+def _range(name: str, value) -> tuple[float, float]:
+    try:
+        lo, hi = (float(v) for v in value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a pair (low, high), got {value!r}") from None
+    if not (0 < lo < hi < math.inf):
+        raise ValueError(f"{name} must satisfy 0 < low < high < inf, got {value!r}")
+    return lo, hi
+
+
+_WORKSPACE_CACHE: dict[tuple, tuple[np.ndarray, np.ndarray]] = {}
+
+
+def joint_limits(params: HandParams) -> tuple[np.ndarray, np.ndarray]:
+    """Lower and upper limits (3,) of q = (abduction, flexion, middle) [rad]."""
+    g = params.geometry
+    lims = np.array([g.abduction_range, g.flexion_range, g.middle_range], float)
+    return lims[:, 0].copy(), lims[:, 1].copy()
+
+
+def fingertip_box(hand: Hand, points: int = 9) -> tuple[np.ndarray, np.ndarray]:
+    """Axis-aligned box (lo, hi), each (n,3), around every finger's fingertip workspace [m].
+
+    Forward kinematics of the controller's model over a ``points``³ grid of joint postures within the
+    limits (the box is cached per finger set).
+    """
+    key = (hand.fingers, points)
+    if key not in _WORKSPACE_CACHE:
+        lo, hi = joint_limits(hand.params)
+        grid = np.stack(np.meshgrid(*[np.linspace(lo[k], hi[k], points) for k in range(3)], indexing="ij"), -1)
+        grid = grid.reshape(-1, 3)
+        los, his = [], []
+        for f in range(hand.n):
+            tips = np.array([hand.chains.tip_position(f, DISTAL_MAP @ q) for q in grid])
+            los.append(tips.min(0))
+            his.append(tips.max(0))
+        _WORKSPACE_CACHE[key] = (np.array(los), np.array(his))
+    lo, hi = _WORKSPACE_CACHE[key]
+    return lo.copy(), hi.copy()
+
+
+def solve_ik(hand: Hand, f: int, target, q0, iterations: int = 50, tol: float = 1e-6) -> tuple[np.ndarray, float]:
+    """Joint posture q (3,) of finger ``f`` whose (model) fingertip reaches ``target``, within the limits.
+
+    Damped Gauss–Newton on the controller's kinematics from ``q0``; returns (q, residual distance [m]).
+    """
+    lo, hi = joint_limits(hand.params)
+    q = np.clip(np.asarray(q0, float).copy(), lo, hi)
+    target = np.asarray(target, float)
+    err = np.inf
+    for _ in range(iterations):
+        q4 = DISTAL_MAP @ q
+        e = target - hand.chains.tip_position(f, q4)
+        err = float(np.linalg.norm(e))
+        if err < tol:
+            break
+        J = hand.chains.tip_jacobian(f, q4) @ DISTAL_MAP
+        dq = J.T @ np.linalg.solve(J @ J.T + 1e-6 * np.eye(3), e)
+        q = np.clip(q + dq, lo, hi)
+    return q, err
+
+
+class DLRHitEnv(gym.Env):
+    """Base class; see the module docstring for the action and observation layout common to all tasks.
+
+    Parameters (``gym.make`` kwargs, common to all tasks)
+    ----------------------------------------------------
+    control : "impedance" (default) | "joint_position" | "motor_torque"
+    impedance_mode : "fixed" (x_d only) | "variable_kp" (+ stiffness) | "variable" (+ damping ratio)
+    target_mode : "delta" (default) | "absolute"
+    policy_hz : env steps per simulated second (default 25); must divide ``control_hz``.
+    control_hz : controller rate (default 5000 Hz, the paper's 200 µs cycle); must divide 5000.
+    friction_compensation, observer : passed to :class:`~dlrhit_gym.Hand` ("ekf" | "fd").
+    sensor_noise : True (nominal), False (perfect sensors: no quantization, no noise) or a factor on the
+        torque-sensor noise.
+    randomize : domain randomisation per episode (see :data:`RANDOMIZATION`).
+    privileged : append true fingertip positions, contact forces and task state to the observation.
+    stiffness : K_x [N/m] of "fixed" mode and the initial K of the variable modes (scalar or (3,)).
+    damping_ratio : ξ when it is not part of the action (default 0.7).
+    stiffness_range, damping_range : [K_min, K_max] N/m and [ξ_min, ξ_max] of the action mapping.
+    max_target_step : largest x_d move per step in "delta" mode [m] (default 0.005).
+    max_joint_step : largest joint-target move per step in joint-position "delta" mode [rad] (0.05).
+    joint_kp, joint_kd : PD gains of ``control="joint_position"`` [N·m/rad], [N·m·s/rad].
+    params : :class:`~dlrhit_gym.HandParams` of the simulated hand (default nominal).
+    render_mode : None | "rgb_array" | "human"; width, height : image size; camera : None (the task's
+        framing), a camera name of the model ("task_view", "hand_view"), or a dict of free-camera settings
+        (lookat, distance, azimuth, elevation).
+    """
+
+    metadata = {"render_modes": list(RENDER_MODES), "render_fps": 25}
+
+    # --- task description (subclasses override)
+    scene: str = "free"
+    task_fingers: tuple[str, ...] = ("index",)
+    episode_seconds: float = 2.0
+    default_stiffness: float = 500.0
+    force_sample_hz: float = 0.0  # > 0: sample true contact forces this often within a step (peak checks)
+    camera_config: dict = {"lookat": (0.14, 0.03, 0.13), "distance": 0.3, "azimuth": 120.0, "elevation": -20.0}
+
+    def __init__(
+        self,
+        control: str = "impedance",
+        impedance_mode: str = "fixed",
+        target_mode: str = "delta",
+        policy_hz: float = 25.0,
+        control_hz: float = 5000.0,
+        friction_compensation: bool = True,
+        observer: str = "ekf",
+        sensor_noise: bool | float = True,
+        randomize: bool = False,
+        privileged: bool = False,
+        stiffness=None,
+        damping_ratio: float = 0.7,
+        stiffness_range=(50.0, 2000.0),
+        damping_range=(0.3, 1.5),
+        max_target_step: float = 0.005,
+        max_joint_step: float = 0.05,
+        joint_kp: float = 5.0,
+        joint_kd: float = 0.1,
+        params: HandParams | None = None,
+        render_mode: str | None = None,
+        width: int = 640,
+        height: int = 480,
+        camera=None,
+    ):
+        check_choice("control", control, CONTROLS)
+        check_choice("impedance_mode", impedance_mode, IMPEDANCE_MODES)
+        check_choice("target_mode", target_mode, TARGET_MODES)
+        if render_mode is not None:
+            check_choice("render_mode", render_mode, RENDER_MODES)
+        check_choice("observer", observer, ("ekf", "fd"))
+        if params is not None and not isinstance(params, HandParams):
+            raise ValueError(f"params must be a HandParams, got {type(params).__name__}")
+        self.control = control
+        self.impedance_mode = impedance_mode
+        self.target_mode = target_mode
+        self.policy_hz = _positive("policy_hz", policy_hz)
+        control_hz = _positive("control_hz", control_hz)
+        ticks = control_hz / self.policy_hz
+        if abs(ticks - round(ticks)) > 1e-9:
+            raise ValueError(f"policy_hz must divide control_hz={control_hz:g}, got {policy_hz}")
+        self.ticks_per_step = int(round(ticks))
+        self.dt = 1.0 / self.policy_hz
+        self.randomize = bool(randomize)
+        self.privileged = bool(privileged)
+        self.stiffness_range = _range("stiffness_range", stiffness_range)
+        self.damping_range = _range("damping_range", damping_range)
+        self.max_target_step = _positive("max_target_step", max_target_step)
+        self.max_joint_step = _positive("max_joint_step", max_joint_step)
+        self.joint_kp = _positive("joint_kp", joint_kp)
+        self.joint_kd = _positive("joint_kd", joint_kd)
+        k0 = self.default_stiffness if stiffness is None else stiffness
+        try:
+            k0 = np.broadcast_to(np.asarray(k0, dtype=float), (3,)).copy()
+        except (TypeError, ValueError):
+            raise ValueError(f"stiffness must be a positive number or 3 numbers [N/m], got {stiffness!r}") from None
+        if not np.all(np.isfinite(k0)) or np.any(k0 <= 0):
+            raise ValueError(f"stiffness must be positive and finite [N/m], got {stiffness!r}")
+        self.fixed_stiffness = k0
+        self.fixed_damping_ratio = _positive("damping_ratio", damping_ratio)
+
+        params = params or HandParams()
+        if isinstance(sensor_noise, (bool, np.bool_)):
+            perfect = not bool(sensor_noise)
+            noise_scale = 1.0
+        else:
+            noise_scale = float(sensor_noise)
+            if not math.isfinite(noise_scale) or noise_scale < 0:
+                raise ValueError(f"sensor_noise must be True, False or a factor >= 0, got {sensor_noise!r}")
+            perfect = noise_scale == 0.0
+        params = dataclasses.replace(
+            params,
+            sensors=dataclasses.replace(
+                params.sensors,
+                perfect=perfect or params.sensors.perfect,
+                torque_noise=params.sensors.torque_noise * noise_scale,
+            ),
+        )
+        self._nominal_params = params
+        self.hand = Hand(
+            scene=self.scene,
+            fingers=self.task_fingers,
+            seed=None,
+            friction_compensation=friction_compensation,
+            observer=observer,
+            control_hz=control_hz,
+            params=params,
+        )
+        self.fingers = self.hand.fingers
+        self.n = self.hand.n
+        self.model, self.data = self.hand.model, self.hand.data
+        self.box_lo, self.box_hi = self.target_box()
+        self.q_lo, self.q_hi = joint_limits(params)
+        self.torque_limit = np.asarray(params.drive.torque_limit, float)
+        self._compliance = np.array([joint_compliance(params.drive.stiffness)] * self.hand.n)
+        self._no_normals = np.zeros((self.hand.n, 3))
+        self._tip_length = params.geometry.distal_length
+        self._tip_radius = params.geometry.tip_radius
+        self._setup()  # may adjust the task's nominal model (e.g. contact friction) before the snapshot
+        self._nominal_model = self._model_snapshot()
+
+        # --- action space
+        per = {"impedance": {"fixed": 3, "variable_kp": 6, "variable": 9}[impedance_mode]}.get(control, 3)
+        self.action_per_finger = per
+        self.action_space = spaces.Box(-1.0, 1.0, shape=(per * self.n,), dtype=np.float32)
+
+        # --- observation layout
+        self.observation_layout: dict[str, slice] = {}
+        if control == "impedance":
+            cmd = [(-POSITION_BOUND, POSITION_BOUND)] * 3 + [(-10.0, 10.0)] * 3 + [(0.0, 10.0)] * 3
+        elif control == "joint_position":
+            cmd = [(-10.0, 10.0)] * 3
+        else:
+            cmd = [(-x, x) for x in self.torque_limit]
+        cmd_lo, cmd_hi = zip(*cmd, strict=True)
+        comps = [(c, 3, lo, hi) for c, (lo, hi) in FINGER_OBS_BOUNDS.items()] + [("command", len(cmd), cmd_lo, cmd_hi)]
+        lows, highs = [], []
+        pos = 0
+
+        def add(name, size, lo, hi):
+            nonlocal pos
+            self.observation_layout[name] = slice(pos, pos + size)
+            lows.append(np.broadcast_to(np.asarray(lo, float), (size,)))
+            highs.append(np.broadcast_to(np.asarray(hi, float), (size,)))
+            pos += size
+
+        for name in self.fingers:
+            for c, size, lo, hi in comps:
+                add(f"{name}/{c}", size, lo, hi)
+        for c, size, lo, hi in self._task_obs_components():
+            add(c, size, lo, hi)
+        if self.privileged:
+            for name in self.fingers:
+                add(f"{name}/true_tip_position", 3, -POSITION_BOUND, POSITION_BOUND)
+                add(f"{name}/true_tip_force", 3, -FORCE_BOUND, FORCE_BOUND)
+            for c, size, lo, hi in self._task_privileged_components():
+                add(c, size, lo, hi)
+        self.obs_size = pos
+        self.obs_low, self.obs_high = np.concatenate(lows), np.concatenate(highs)
+        self.observation_space = self._make_observation_space()
+
+        # --- force sampling inside a step (peak-force checks)
+        n_chunks = 1
+        if self.force_sample_hz > 0:
+            want = max(1, int(round(self.force_sample_hz / self.policy_hz)))
+            n_chunks = max(k for k in range(1, self.ticks_per_step + 1) if self.ticks_per_step % k == 0 and k <= want)
+        self._n_chunks = n_chunks
+        self._chunk_dt = self.ticks_per_step / n_chunks / control_hz
+
+        # --- rendering
+        self.metadata = {**type(self).metadata, "render_fps": self.policy_hz}
+        self.render_mode = render_mode
+        self.width, self.height = int(width), int(height)
+        self._camera_arg = camera
+        self._renderer = None
+        self._viewer = None
+        self._unstable: str | None = None
+        self._last_obs = np.zeros(self.obs_size)
+        self._last_reward = 0.0
+        self._steps = 0
+        self._command = np.zeros((self.n, 3))
+
+    # ------------------------------------------------------------------ task hooks
+    def target_box(self) -> tuple[np.ndarray, np.ndarray]:
+        """The box (lo, hi), each (n,3) [m], that x_d stays in (and that "absolute" mode spans)."""
+        return fingertip_box(self.hand)
+
+    def _setup(self) -> None:
+        """Once, after the Hand exists (e.g. look up object ids)."""
+
+    def _task_obs_components(self) -> list[tuple[str, int, float, float]]:
+        """(name, size, low, high) of the task's observation extras, in order."""
+        return []
+
+    def _task_privileged_components(self) -> list[tuple[str, int, float, float]]:
+        return []
+
+    def _reset_posture(self, rng: np.random.Generator) -> np.ndarray | None:
+        """Initial joint posture (n,3) or None for the Hand's default."""
+        return None
+
+    def _reset_task(self, rng: np.random.Generator, options: dict | None) -> None:
+        """Place surface/objects and draw the goal (the hand is already reset)."""
+
+    def _before_step(self) -> None:
+        """Scheduled events (support drop, pushes) just before the simulation advances."""
+
+    def _on_chunk(self, forces: np.ndarray) -> None:
+        """After each force-sampling chunk: ``forces`` (n,3) TRUE fingertip contact forces."""
+
+    def _task_obs(self) -> np.ndarray:
+        return np.zeros(0)
+
+    def _task_privileged_obs(self) -> np.ndarray:
+        return np.zeros(0)
+
+    def _evaluate(self) -> tuple[float, bool, dict]:
+        """(reward, terminated, info with at least ``is_success``) after a step or reset."""
+        return 0.0, False, {"is_success": False}
+
+    # ------------------------------------------------------------------ helpers for tasks
+    def tips_at(self, q: np.ndarray) -> np.ndarray:
+        """Model fingertip positions (n,3) at joint postures ``q`` (n,3) (forward kinematics)."""
+        return np.array([self.hand.chains.tip_position(f, DISTAL_MAP @ q[f]) for f in range(self.n)])
+
+    def force_estimates(self, normals=None) -> np.ndarray:
+        """Contact forces (n,3) [N] on the fingertips estimated from the sensors alone (quasi-static, as
+        :meth:`Hand.estimated_tip_force`), batched and compiled.  ``normals`` (n,3): for each finger with a
+        non-zero row, the force is taken to act where a surface of that unit normal touches the fingertip
+        capsule (its point lowest along the normal) instead of at the pad point — under friction the
+        moment arm matters."""
+        h, ch = self.hand, self.hand.chains
+        nrm = self._no_normals if normals is None else np.ascontiguousarray(normals, dtype=float)
+        return force_estimates(
+            h.encoder_positions(),
+            h.joint_torques(),
+            nrm,
+            self._tip_length,
+            self._tip_radius,
+            ch.base_pos,
+            ch.base_rot,
+            ch.off,
+            ch.axes,
+            ch.com,
+            ch.mass,
+            ch.inertia,
+            ch.tip,
+            ch.gravity,
+            self._compliance,
+            L_INV,
+            np.empty((self.n, 3)),
+        )
+
+    def surface_force_estimate(self, f: int, normal) -> np.ndarray:
+        """Sensed contact force (3,) [N] on finger ``f`` touching a surface of unit ``normal`` (see
+        :meth:`force_estimates`)."""
+        normals = np.zeros((self.n, 3))
+        normals[f] = normal
+        return self.force_estimates(normals)[f]
+
+    def sample_posture(self, rng: np.random.Generator, margin: float = 0.1) -> np.ndarray:
+        """Joint postures (n,3) drawn uniformly inside the limits shrunk by ``margin`` of each range."""
+        span = self.q_hi - self.q_lo
+        return rng.uniform(self.q_lo + margin * span, self.q_hi - margin * span, size=(self.n, 3))
+
+    def posture_collides(self, q: np.ndarray, clearance: float = 0.002) -> bool:
+        """Whether the hand at joint postures ``q`` (n,3) comes closer than ``clearance`` [m] to itself or
+        to the scene (surface, objects) as they are placed now."""
+        if getattr(self, "_scratch", None) is None or self._scratch[2] != clearance:
+            m = copy.deepcopy(self.model)
+            m.geom_margin[:] = clearance / 2  # MuJoCo adds the margins of the two geoms of a pair
+            self._scratch = (m, mujoco.MjData(m), clearance)
+        m, d, _ = self._scratch
+        for k in ("geom_size", "geom_rbound", "geom_aabb", "geom_contype", "geom_conaffinity"):
+            getattr(m, k)[:] = getattr(self.model, k)
+        d.qpos[:] = self.data.qpos
+        d.mocap_pos[:], d.mocap_quat[:] = self.data.mocap_pos, self.data.mocap_quat
+        for f in range(self.n):
+            d.qpos[self.hand.index.link_qpos[f]] = DISTAL_MAP @ q[f]
+        mujoco.mj_kinematics(m, d)
+        mujoco.mj_collision(m, d)
+        if d.ncon == 0:
+            return False
+        finger = np.isin(m.geom_bodyid, self.hand.index.link_body.ravel())
+        return bool(np.any(finger[d.contact.geom1] | finger[d.contact.geom2]))
+
+    # ------------------------------------------------------------------ spaces and randomisation
+    def _make_observation_space(self) -> spaces.Space:
+        return spaces.Box(self.obs_low, self.obs_high, dtype=np.float64)
+
+    def _randomized_geoms(self) -> np.ndarray:
+        """Geoms whose sliding friction ``randomize`` varies (fingertips, surface, objects)."""
+        geoms = list(self.hand.index.tip_geom)
+        for name in ("surface", "object_sphere", "object_cylinder", "object_box"):
+            gid = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_GEOM, name)
+            if gid >= 0:
+                geoms.append(gid)
+        return np.array(geoms, int)
+
+    def _model_snapshot(self) -> dict[str, np.ndarray]:
+        m = self.model
+        return {
+            k: getattr(m, k).copy()
+            for k in (
+                "tendon_stiffness",
+                "dof_frictionloss",
+                "dof_damping",
+                "body_mass",
+                "body_inertia",
+                "geom_friction",
+                "geom_size",
+                "geom_rbound",
+                "geom_aabb",
+                "body_gravcomp",
+                "geom_contype",
+                "geom_conaffinity",
+                "geom_rgba",
+            )
+        }
+
+    def _restore_model(self) -> None:
+        for k, v in self._nominal_model.items():
+            getattr(self.model, k)[:] = v
+
+    def _randomize_model(self, rng: np.random.Generator) -> dict[str, np.ndarray]:
+        m, ix, R = self.model, self.hand.index, RANDOMIZATION
+        draw = {}
+        draw["transmission_stiffness"] = rng.uniform(*R["transmission_stiffness"], size=ix.tendon.shape)
+        m.tendon_stiffness[ix.tendon] *= draw["transmission_stiffness"]
+        draw["motor_coulomb"] = rng.uniform(*R["motor_coulomb"], size=ix.motor_dof.shape)
+        m.dof_frictionloss[ix.motor_dof] *= draw["motor_coulomb"]
+        draw["motor_viscous"] = rng.uniform(*R["motor_viscous"], size=ix.motor_dof.shape)
+        m.dof_damping[ix.motor_dof] *= draw["motor_viscous"]
+        draw["link_mass"] = rng.uniform(*R["link_mass"], size=ix.link_body.shape)
+        m.body_mass[ix.link_body] *= draw["link_mass"]
+        m.body_inertia[ix.link_body] *= draw["link_mass"][..., None]
+        draw["contact_friction"] = rng.uniform(*R["contact_friction"], size=1)
+        m.geom_friction[self._randomized_geoms(), 0] *= draw["contact_friction"][0]
+        draw["torque_noise"] = rng.uniform(*R["torque_noise"], size=1)
+        return draw
+
+    # ------------------------------------------------------------------ gymnasium API
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        rng = self.np_random
+        self._restore_model()
+        params = self._nominal_params
+        self.randomization = {}
+        if self.randomize:
+            self.randomization = self._randomize_model(rng)
+            s = params.sensors
+            params = dataclasses.replace(
+                params,
+                sensors=dataclasses.replace(s, torque_noise=s.torque_noise * self.randomization["torque_noise"][0]),
+            )
+        self.hand.params = params
+        hand_seed = int(rng.integers(2**63 - 1))
+        self.hand.reset(seed=hand_seed, posture=self._reset_posture(rng))
+        self._unstable = None
+        self._steps = 0
+        # initial command: hold where the hand rests, with the fixed (or initial) stiffness
+        k = np.tile(self.fixed_stiffness, (self.n, 1))
+        xi = np.full((self.n, 3), self.fixed_damping_ratio)
+        self.hand.set_target(self.hand.target, stiffness=k, damping_ratio=xi)
+        self._reset_task(rng, options)
+        self._x_d = self.hand.target
+        self._K = k
+        self._xi = xi
+        theta = self.hand.encoder_positions()
+        self._q_cmd = np.clip(theta @ L_INV.T, self.q_lo, self.q_hi)  # q = L⁻¹ θ from the encoders
+        self._command = theta if self.control == "joint_position" else np.zeros((self.n, 3))
+        self._forces = self.true_tip_forces()
+        obs = self._get_obs()
+        reward, _, info = self._evaluate()
+        self._last_obs, self._last_reward = _copy_obs(obs), reward
+        if self.render_mode == "human":
+            self.render()
+        return obs, self._info(info)
+
+    def step(self, action):
+        a = self._check_action(action)
+        if self._unstable is not None:
+            info = self._info({"is_success": False}, finite=False)
+            info["sim_unstable"] = self._unstable
+            return _copy_obs(self._last_obs), self._last_reward, False, True, info
+        self._apply_action(a)
+        self._before_step()
+        try:
+            for _ in range(self._n_chunks):
+                self.hand.run(self._chunk_dt)
+                if self.force_sample_hz > 0:
+                    self._forces = self.true_tip_forces()
+                    self._on_chunk(self._forces)
+            if self.force_sample_hz <= 0:
+                self._forces = self.true_tip_forces()
+            obs = self._get_obs()
+        except SimulationUnstable as e:
+            self._unstable = e.reason
+            info = self._info({"is_success": False}, finite=False)
+            info["sim_unstable"] = e.reason
+            return _copy_obs(self._last_obs), self._last_reward, False, True, info
+        self._steps += 1
+        reward, terminated, info = self._evaluate()
+        self._last_obs, self._last_reward = _copy_obs(obs), reward
+        if self.render_mode == "human":
+            self.render()
+        return obs, reward, bool(terminated), False, self._info(info)
+
+    def _check_action(self, action) -> np.ndarray:
+        try:
+            a = np.asarray(action, dtype=np.float64)
+        except (TypeError, ValueError):
+            raise ValueError(
+                f"action must be a numeric array of shape {self.action_space.shape}, got {action!r}"
+            ) from None
+        if a.shape != self.action_space.shape:
+            raise ValueError(f"action must have shape {self.action_space.shape}, got {a.shape}")
+        if not np.all(np.isfinite(a)):
+            raise ValueError(f"action must be finite (no NaN or inf), got {a}")
+        return np.clip(a, -1.0, 1.0)
+
+    # ------------------------------------------------------------------ actions
+    def stiffness_from_action(self, a: np.ndarray) -> np.ndarray:
+        """K [N/m] of action components ``a`` ∈ [−1, 1] (log scale onto ``stiffness_range``)."""
+        lo, hi = self.stiffness_range
+        return lo * (hi / lo) ** ((np.asarray(a, float) + 1.0) / 2.0)
+
+    def stiffness_to_action(self, k) -> np.ndarray:
+        """Inverse of :meth:`stiffness_from_action` (values outside the range map outside [−1, 1])."""
+        lo, hi = self.stiffness_range
+        return 2.0 * np.log(np.asarray(k, float) / lo) / np.log(hi / lo) - 1.0
+
+    def damping_from_action(self, a: np.ndarray) -> np.ndarray:
+        lo, hi = self.damping_range
+        return lo + (np.asarray(a, float) + 1.0) / 2.0 * (hi - lo)
+
+    def damping_to_action(self, xi) -> np.ndarray:
+        lo, hi = self.damping_range
+        return 2.0 * (np.asarray(xi, float) - lo) / (hi - lo) - 1.0
+
+    def target_from_action(self, a: np.ndarray, x_d: np.ndarray | None = None) -> np.ndarray:
+        """x_d (n,3) that the target components ``a`` (n,3) command (clipped to the box)."""
+        a = np.asarray(a, float)
+        if self.target_mode == "delta":
+            x = (self._x_d if x_d is None else x_d) + a * self.max_target_step
+        else:
+            x = self.box_lo + (a + 1.0) / 2.0 * (self.box_hi - self.box_lo)
+        return np.clip(x, self.box_lo, self.box_hi)
+
+    def target_to_action(self, x_d, current: np.ndarray | None = None) -> np.ndarray:
+        """Target components (n,3) in [−1, 1] that move x_d toward ``x_d`` (n,3) as far as one step allows."""
+        x_d = np.asarray(x_d, float)
+        if self.target_mode == "delta":
+            cur = self._x_d if current is None else current
+            return np.clip((x_d - cur) / self.max_target_step, -1.0, 1.0)
+        return np.clip(2.0 * (x_d - self.box_lo) / (self.box_hi - self.box_lo) - 1.0, -1.0, 1.0)
+
+    def _apply_action(self, a: np.ndarray) -> None:
+        n, h = self.n, self.hand
+        a = a.reshape(n, self.action_per_finger)
+        if self.control == "impedance":
+            self._x_d = self.target_from_action(a[:, :3])
+            if self.impedance_mode == "fixed":  # K and ξ stay as set at reset (skips the SPD check)
+                h.set_target(self._x_d)
+                return
+            self._K = self.stiffness_from_action(a[:, 3:6])
+            if self.impedance_mode == "variable":
+                self._xi = self.damping_from_action(a[:, 6:9])
+            h.set_target(self._x_d, stiffness=self._K, damping_ratio=self._xi)
+        elif self.control == "joint_position":
+            if self.target_mode == "delta":
+                q = self._q_cmd + a * self.max_joint_step
+            else:
+                q = self.q_lo + (a + 1.0) / 2.0 * (self.q_hi - self.q_lo)
+            self._q_cmd = np.clip(q, self.q_lo, self.q_hi)
+            self._command = self._q_cmd @ COUPLING.T
+            h.set_motor_position_target(self._command, np.full((n, 3), self.joint_kp), np.full((n, 3), self.joint_kd))
+        else:
+            self._command = a * self.torque_limit
+            h.set_motor_torque(self._command)
+
+    # ------------------------------------------------------------------ observations and info
+    def true_tip_forces(self) -> np.ndarray:
+        """TRUE net contact force on each fingertip (n,3) [N], as :meth:`Hand.tip_force`, vectorised."""
+        return self.contact_forces(self.hand.index.tip_geom)
+
+    def contact_forces(self, geoms) -> np.ndarray:
+        """Net contact force (k,3) [N, world] on each geom of ``geoms`` from all its contacts."""
+        geoms = np.asarray(geoms)
+        out = np.zeros((len(geoms), 3))
+        d = self.data
+        if d.ncon == 0:
+            return out
+        con = d.contact
+        g1, g2, adr, dim = con.geom1, con.geom2, con.efc_address, con.dim
+        if self.model.opt.cone != mujoco.mjtCone.mjCONE_ELLIPTIC:  # pyramidal: let MuJoCo convert
+            f6 = np.zeros(6)
+            for k in range(d.ncon):
+                mujoco.mj_contactForce(self.model, d, k, f6)
+                fw = con.frame[k].reshape(3, 3).T @ f6[:3]
+                out[geoms == g2[k]] += fw
+                out[geoms == g1[k]] -= fw
+            return out
+        ok = adr >= 0
+        if not np.any(ok):
+            return out
+        idx = adr[ok, None] + np.arange(3)
+        f_local = d.efc_force[np.minimum(idx, d.nefc - 1)]
+        f_local[dim[ok] < 3, 1:] = 0.0  # frictionless contacts carry the normal force only
+        fw = np.einsum("kji,kj->ki", con.frame[ok].reshape(-1, 3, 3), f_local)  # force of geom1 on geom2
+        on2 = g2[ok][None, :] == geoms[:, None]
+        on1 = g1[ok][None, :] == geoms[:, None]
+        out += on2 @ fw - on1 @ fw
+        return out
+
+    def _command_obs(self) -> np.ndarray:
+        if self.control == "impedance":
+            return np.hstack([self._x_d, self.stiffness_to_action(self._K), self._xi])
+        return self._command
+
+    def _get_obs(self) -> np.ndarray:
+        h = self.hand
+        fingers = np.hstack(
+            [
+                h.encoder_positions(),
+                h.velocity_estimate(),
+                h.joint_torques(),
+                h.controller_tip_position(),
+                self.force_estimates(),
+                self._command_obs(),
+            ]
+        )
+        parts = [fingers.ravel(), self._task_obs()]
+        if self.privileged:
+            parts.append(np.hstack([h.tip_position(), self._forces]).ravel())
+            parts.append(self._task_privileged_obs())
+        obs = np.concatenate(parts)
+        if not np.all(np.isfinite(obs)):
+            raise SimulationUnstable("non-finite sensor readings")
+        # the bounds are generous physical limits; clipping only acts on a state about to diverge
+        return np.clip(obs, self.obs_low, self.obs_high)
+
+    def _info(self, task_info: dict, finite: bool = True) -> dict:
+        info = {
+            "tip_pos": self.hand.tip_position(),
+            "tip_force": self._forces.copy(),
+            "x_d": np.array(self._x_d, float),
+            "stiffness": np.array(self._K, float),
+            "damping_ratio": np.array(self._xi, float),
+        }
+        if not finite:
+            for k in ("tip_pos", "tip_force"):
+                if not np.all(np.isfinite(info[k])):
+                    info[k] = np.nan_to_num(info[k], nan=0.0, posinf=0.0, neginf=0.0)
+        info.update(task_info)
+        info["is_success"] = bool(info.get("is_success", False))
+        return info
+
+    @property
+    def time(self) -> float:
+        """Simulated seconds since reset."""
+        return self._steps * self.dt
+
+    # ------------------------------------------------------------------ rendering
+    def _camera(self):
+        cam = self._camera_arg
+        if isinstance(cam, str):
+            cid = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_CAMERA, cam)
+            if cid < 0:
+                names = [self.model.camera(i).name for i in range(self.model.ncam)]
+                raise ValueError(f"camera must be one of {names} or a dict of free-camera settings, got {cam!r}")
+            return cid
+        cfg = dict(self.camera_config)
+        if isinstance(cam, dict):
+            cfg.update(cam)
+        elif cam is not None:
+            raise ValueError(f"camera must be None, a camera name or a dict, got {cam!r}")
+        c = mujoco.MjvCamera()
+        c.type = mujoco.mjtCamera.mjCAMERA_FREE
+        c.lookat[:] = cfg["lookat"]
+        c.distance, c.azimuth, c.elevation = cfg["distance"], cfg["azimuth"], cfg["elevation"]
+        return c
+
+    def render(self):
+        if self.render_mode is None:
+            gym.logger.warn("render() called without a render_mode; pass render_mode='rgb_array' or 'human'")
+            return None
+        if self.render_mode == "rgb_array":
+            if self._renderer is None:
+                vis = self.model.vis.global_
+                vis.offwidth, vis.offheight = max(vis.offwidth, self.width), max(vis.offheight, self.height)
+                self._renderer = mujoco.Renderer(self.model, self.height, self.width)
+                self._render_camera = self._camera()
+            self._renderer.update_scene(self.data, camera=self._render_camera)
+            _add_markers(self._renderer.scene, self.render_markers())
+            return self._renderer.render()
+        if self._viewer is None:
+            try:
+                _check_display()
+                viewer = importlib.import_module("mujoco.viewer")
+                self._viewer = viewer.launch_passive(self.model, self.data)
+            except Exception as e:  # no display, no GLFW, macOS without mjpython, ...
+                raise RuntimeError(
+                    f"render_mode='human' needs an interactive display for mujoco.viewer ({type(e).__name__}: {e}); "
+                    "use render_mode='rgb_array' (offscreen, e.g. MUJOCO_GL=egl) instead"
+                ) from e
+            cam = self._camera()
+            if isinstance(cam, mujoco.MjvCamera):
+                with self._viewer.lock():
+                    v = self._viewer.cam
+                    v.lookat[:], v.distance, v.azimuth, v.elevation = (
+                        cam.lookat,
+                        cam.distance,
+                        cam.azimuth,
+                        cam.elevation,
+                    )
+        with self._viewer.lock():
+            self._viewer.user_scn.ngeom = 0
+            _add_markers(self._viewer.user_scn, self.render_markers())
+        self._viewer.sync()
+        return None
+
+    def render_markers(self) -> list[tuple[np.ndarray, tuple[float, float, float, float]]]:
+        """Goal markers drawn into rendered frames: (position [m], rgba) pairs (none by default)."""
+        return []
+
+    def close(self):
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+        if self._viewer is not None:
+            self._viewer.close()
+            self._viewer = None
+
+
+def _add_markers(scene: mujoco.MjvScene, markers, radius: float = 0.004) -> None:
+    """Small spheres (visual only) at ``markers``' positions."""
+    for pos, rgba in markers:
+        if scene.ngeom >= scene.maxgeom:
+            return
+        mujoco.mjv_initGeom(
+            scene.geoms[scene.ngeom],
+            mujoco.mjtGeom.mjGEOM_SPHERE,
+            np.full(3, radius),
+            np.asarray(pos, float),
+            np.eye(3).ravel(),
+            np.asarray(rgba, np.float32),
+        )
+        scene.ngeom += 1
+
+
+def _copy_obs(obs):
+    return {k: v.copy() for k, v in obs.items()} if isinstance(obs, dict) else obs.copy()
+
+
+def _check_display() -> None:
+    """Raise RuntimeError unless an interactive window can open (mujoco.viewer would kill the process)."""
+    if sys.platform.startswith("linux") and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+        raise RuntimeError("no DISPLAY or WAYLAND_DISPLAY is set")
+    import glfw
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        if not glfw.init():
+            raise RuntimeError("GLFW could not be initialised")

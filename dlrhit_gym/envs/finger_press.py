@@ -1,0 +1,141 @@
+"""``DLRHit/FingerPress-v0``: press a shifted, tilted wall with a target normal force."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .base import FORCE_BOUND, POSITION_BOUND, DLRHitEnv
+
+
+def rotate(v: np.ndarray, axis: np.ndarray, angle: float) -> np.ndarray:
+    """``v`` rotated by ``angle`` [rad] about the unit ``axis`` (Rodrigues)."""
+    c, s = np.cos(angle), np.sin(angle)
+    return v * c + np.cross(axis, v) * s + axis * (axis @ v) * (1.0 - c)
+
+
+class FingerPressEnv(DLRHitEnv):
+    """Index finger and a rigid wall facing its pad; reach a target normal force and hold it.
+
+    Per episode the wall (the paper's Fig. 3 setup: 11 mm from the pad) is moved by δ ∈ [−4, 4] mm along
+    its normal and tilted by up to 15° about a random axis in its plane; the target force F* is drawn from
+    [1, 5] N.  The policy is told F* and the wall normal n (the task: "press along n"), not where the wall
+    is — it finds the wall by touch.  F_n is the TRUE contact force on the fingertip along n, sampled at
+    250 Hz inside each step (``force_sample_hz``).
+
+    ========================  =============================================================================
+    fingers                   ("index",); scene "wall"
+    action                    3 / 6 / 9 in [−1, 1] (see :mod:`dlrhit_gym.envs.base`)
+    observation               24 per finger (impedance) + ``target_force`` (1, N) + ``surface_normal``
+                              (3, world, toward the finger) + ``normal_force_estimate`` (1, N: the sensed
+                              fingertip force along n)
+    privileged extras         true fingertip position and force (3 + 3), ``surface_point`` (3, m),
+                              ``normal_force`` (1, N, true)
+    reward                    −|F_n − F*| − 100 · gap − max(0, F_peak − 8 N) per step, gap = distance
+                              fingertip–wall [m] while not touching, F_peak the step's largest F_n
+    success (``is_success``)  |F_n − F*| < 0.25 N at every sample of the last 0.5 s and F_n never above 8 N
+                              since reset (evaluated every step; read it at the episode's end)
+    episode                   3 s = 75 steps at 25 Hz; never terminates early
+    info metrics              ``normal_force`` (N), ``force_error`` (N), ``peak_force`` (N, episode max),
+                              ``in_band_time`` (s of the current streak within ±0.25 N), ``target_force``,
+                              ``gap`` (m)
+    ========================  =============================================================================
+
+    ``reset(options={"target_force": F})`` sets F* instead of drawing it.
+    """
+
+    scene = "wall"
+    task_fingers = ("index",)
+    episode_seconds = 3.0
+    default_stiffness = 300.0
+    force_sample_hz = 250.0
+    force_range = (1.0, 5.0)  # N, F*
+    force_tolerance = 0.25  # N
+    hold_seconds = 0.5
+    force_limit = 8.0  # N
+    wall_distance = 0.011  # m, nominal pad–wall distance (the paper's Fig. 3)
+    wall_shift = 0.004  # m, ± along the normal
+    max_tilt = np.deg2rad(15.0)
+    camera_config = {"lookat": (0.155, 0.04, 0.135), "distance": 0.2, "azimuth": 60.0, "elevation": -15.0}
+
+    def _setup(self):
+        self._tip_body = self.hand.index.distal_body[0]
+        self._tip_len = self.hand.params.geometry.distal_length
+        self._tip_radius = self.hand.params.geometry.tip_radius
+        self._surface_geom = self.model.geom("surface").id
+
+    def _task_obs_components(self):
+        return [
+            ("target_force", 1, 0.0, FORCE_BOUND),
+            ("surface_normal", 3, -1.0, 1.0),
+            ("normal_force_estimate", 1, -FORCE_BOUND, FORCE_BOUND),
+        ]
+
+    def _task_privileged_components(self):
+        return [("surface_point", 3, -POSITION_BOUND, POSITION_BOUND), ("normal_force", 1, -FORCE_BOUND, FORCE_BOUND)]
+
+    # ------------------------------------------------------------------ episode
+    def _reset_task(self, rng, options):
+        h = self.hand
+        tip = h.tip_position()[0]
+        pad = self.data.xmat[self._tip_body].reshape(3, 3)[:, 1].copy()
+        q_now = h.joint_positions()[:, :3]
+        for _ in range(100):
+            dist = self.wall_distance + rng.uniform(-self.wall_shift, self.wall_shift)
+            n = -pad
+            axis = np.cross(n, rng.normal(size=3))
+            axis /= np.linalg.norm(axis)
+            n = rotate(n, axis, rng.uniform(0.0, self.max_tilt))
+            point = tip + dist * pad
+            h.set_surface(point, n)  # the wall (30 x 30 mm) is centred on the pad
+            if not self.posture_collides(q_now, clearance=0.003):
+                break
+        self.surface_point, self.surface_normal = point, n
+        self.target_force = float(rng.uniform(*self.force_range))
+        if options and "target_force" in options:
+            self.target_force = float(options["target_force"])
+        self._peak = 0.0
+        self._step_peak = 0.0
+        self._streak = 0
+        self._normal_force = 0.0
+        self._hold_samples = int(np.ceil(self.hold_seconds / self._chunk_dt - 1e-9))
+
+    def _before_step(self):
+        self._step_peak = 0.0
+
+    def _on_chunk(self, forces):
+        fn = float(forces[0] @ self.surface_normal)
+        self._normal_force = fn
+        self._peak = max(self._peak, fn)
+        self._step_peak = max(self._step_peak, fn)
+        self._streak = self._streak + 1 if abs(fn - self.target_force) < self.force_tolerance else 0
+
+    def gap(self) -> float:
+        """Distance between the fingertip capsule and the wall plane [m] (0 when touching)."""
+        x = self.data.xpos[self._tip_body]
+        axis = self.data.xmat[self._tip_body].reshape(3, 3)[:, 0]
+        ends = np.array([x, x + self._tip_len * axis])
+        return max(0.0, float(np.min((ends - self.surface_point) @ self.surface_normal)) - self._tip_radius)
+
+    # ------------------------------------------------------------------ observation and score
+    def _task_obs(self):
+        fn_hat = float(self.surface_force_estimate(0, self.surface_normal) @ self.surface_normal)
+        return np.concatenate([[self.target_force], self.surface_normal, [fn_hat]])
+
+    def _task_privileged_obs(self):
+        return np.concatenate([self.surface_point, [self._normal_force]])
+
+    def _evaluate(self):
+        fn, fs = self._normal_force, self.target_force
+        gap = self.gap() if fn <= 0.0 else 0.0
+        success = self._peak <= self.force_limit and self._streak >= self._hold_samples
+        reward = -abs(fn - fs) - 100.0 * gap - max(0.0, self._step_peak - self.force_limit)
+        info = {
+            "is_success": success,
+            "normal_force": fn,
+            "force_error": fn - fs,
+            "peak_force": self._peak,
+            "in_band_time": self._streak * self._chunk_dt,
+            "target_force": fs,
+            "gap": gap,
+        }
+        return float(reward), False, info

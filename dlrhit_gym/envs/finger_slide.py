@@ -1,0 +1,193 @@
+"""``DLRHit/FingerSlide-v0``: wipe the index fingertip 3–5 cm along a table while holding 2 N on it."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..params import DISTAL_MAP
+from .base import FORCE_BOUND, POSITION_BOUND, DLRHitEnv, solve_ik
+
+
+class FingerSlideEnv(DLRHitEnv):
+    """Index finger over a table (palm down); press on it with F* = 2 N and slide to a goal point.
+
+    Why the table: the index fingertip's workspace cut by a horizontal plane 9–10 cm below the palm spans
+    about 9 cm along the finger (world x) but only 3 cm sideways, and a wall facing the pad leaves less
+    than 2 cm of stroke — a 3–5 cm wiping stroke fits only along x on a table under the finger.  Per
+    episode: table height 110 ± 2 mm (world z), stroke length L ∈ [3, 5] cm, direction ±x (toward or away
+    from the palm) turned by up to ±8°, stroke centre x ∈ [122, 128] mm, y ∈ [36, 44] mm (closer to the
+    palm the curled finger loses its sideways authority: the abduction axis passes 2 cm from the tip).  The finger
+    starts 8 mm above the start point.  The goal point lies on the table (it tells the policy the table
+    height, as a vision system would).  The other objects of the table scene are parked out of the way.
+
+    ========================  =============================================================================
+    fingers                   ("index",); scene "table"
+    action                    3 / 6 / 9 in [−1, 1] (see :mod:`dlrhit_gym.envs.base`)
+    observation               24 per finger (impedance) + ``goal`` (3, m) + ``target_force`` (1, N) +
+                              ``surface_normal`` (3) + ``normal_force_estimate`` (1, N, sensed)
+    privileged extras         true fingertip position and force (3 + 3), ``surface_point`` (3),
+                              ``normal_force`` (1, N, true)
+    reward                    −100 · d_goal − 2 · |F_n − F*| (d_goal: in-plane distance of the TRUE
+                              fingertip to the goal [m]; F_n TRUE normal force of the last 250 Hz sample)
+    success (``is_success``)  d_goal < 5 mm and |F_n − F*| < 0.3 N now, and since the first in-band sample
+                              ≥ 90 % of the 250 Hz force samples within ±0.3 N, and ≥ 80 % of L travelled
+                              (in-plane) between in-band samples — i.e. the stroke was wiped, not flown
+    episode                   4 s = 100 steps at 25 Hz; never terminates early
+    info metrics              ``goal_distance`` (m), ``normal_force``, ``force_error`` (N), ``band_fraction``,
+                              ``wiped_distance`` (m), ``stroke_length`` (m), ``target_force``
+    ========================  =============================================================================
+    """
+
+    scene = "table"
+    task_fingers = ("index",)
+    episode_seconds = 4.0
+    default_stiffness = 300.0
+    force_sample_hz = 250.0
+    target_force_value = 2.0  # N
+    force_tolerance = 0.3  # N
+    goal_tolerance = 0.005  # m
+    band_fraction_required = 0.9
+    wiped_fraction_required = 0.8
+    table_height = (0.108, 0.112)  # m, world z of the table top
+    stroke_length = (0.03, 0.05)  # m
+    stroke_centre_x = (0.122, 0.128)
+    stroke_centre_y = (0.036, 0.044)
+    max_turn = np.deg2rad(8.0)
+    hover = 0.008  # m above the start point at reset
+    contact_friction = 0.5  # sliding friction of fingertip and table (MuJoCo uses the larger of the two)
+    camera_config = {"lookat": (0.12, 0.04, 0.12), "distance": 0.24, "azimuth": 135.0, "elevation": -25.0}
+
+    def _setup(self):
+        self._objects = [self.model.body(name).id for name in ("object_sphere", "object_cylinder", "object_box")]
+        m = self.model
+        m.geom_friction[[self.hand.index.tip_geom[0], m.geom("surface").id], 0] = self.contact_friction
+
+    def _task_obs_components(self):
+        return [
+            ("goal", 3, -POSITION_BOUND, POSITION_BOUND),
+            ("target_force", 1, 0.0, FORCE_BOUND),
+            ("surface_normal", 3, -1.0, 1.0),
+            ("normal_force_estimate", 1, -FORCE_BOUND, FORCE_BOUND),
+        ]
+
+    def _task_privileged_components(self):
+        return [("surface_point", 3, -POSITION_BOUND, POSITION_BOUND), ("normal_force", 1, -FORCE_BOUND, FORCE_BOUND)]
+
+    # ------------------------------------------------------------------ episode
+    def _reset_posture(self, rng):
+        for _ in range(100):
+            z = rng.uniform(*self.table_height)
+            length = rng.uniform(*self.stroke_length)
+            sign = rng.choice([-1.0, 1.0])
+            turn = rng.uniform(-self.max_turn, self.max_turn)
+            u = sign * np.array([np.cos(turn), np.sin(turn), 0.0])
+            centre = np.array([rng.uniform(*self.stroke_centre_x), rng.uniform(*self.stroke_centre_y), z])
+            start, goal = centre - 0.5 * length * u, centre + 0.5 * length * u
+            # the pad point over the start, with the lowest point of the fingertip capsule `hover` above the table
+            target = start + [0.0, 0.0, self.hover]
+            q = self.hand_default_posture()
+            for _ in range(3):
+                q, err = solve_ik(self.hand, 0, target, q)
+                target[2] += z + self.hover - self.lowest_tip_point(q)
+            if err < 1e-4 and abs(self.lowest_tip_point(q) - z - self.hover) < 2e-4 and self._reachable(goal, q):
+                break
+        self.stroke = (start, goal, length, z)
+        return q[None]
+
+    def _reachable(self, goal: np.ndarray, q0: np.ndarray) -> bool:
+        """Whether the pad point can sit over ``goal`` with the fingertip capsule 1 mm into the table."""
+        target = goal + [0.0, 0.0, 0.0]
+        q = q0
+        for _ in range(3):
+            q, err = solve_ik(self.hand, 0, target, q)
+            target[2] += goal[2] - 0.001 - self.lowest_tip_point(q)
+        return err < 1e-4 and abs(self.lowest_tip_point(q) - goal[2] + 0.001) < 2e-4
+
+    def lowest_tip_point(self, q: np.ndarray) -> float:
+        """World z of the lowest point of the index fingertip capsule at joint posture ``q`` (3,)."""
+        R, P, *_ = self.hand.chains.forward(0, DISTAL_MAP @ q)
+        end = P[2] + self._tip_length * R[2][:, 0]
+        return min(P[2][2], end[2]) - self._tip_radius
+
+    def hand_default_posture(self) -> np.ndarray:
+        return np.array(self.hand.params.posture.reset["index"], float)
+
+    def _reset_task(self, rng, options):
+        park_objects(self, self._objects)
+        start, goal, length, z = self.stroke
+        self.hand.set_surface([start[0], start[1], z], [0.0, 0.0, 1.0])
+        self.goal, self.start, self.length = goal, start, length
+        self.target_force = self.target_force_value
+        self._normal_force = 0.0
+        self._in_band = self._samples = 0
+        self._started = False
+        self._wiped = 0.0
+        self._last_band_xy = None
+
+    def _on_chunk(self, forces):
+        fn = float(forces[0, 2])
+        self._normal_force = fn
+        band = abs(fn - self.target_force) < self.force_tolerance
+        xy = self.data.site_xpos[self.hand.index.tip_site[0], :2]
+        if band:
+            self._started = True
+            if self._last_band_xy is not None:
+                self._wiped += float(np.linalg.norm(xy - self._last_band_xy))
+            self._last_band_xy = xy.copy()
+        else:
+            self._last_band_xy = None
+        if self._started:
+            self._samples += 1
+            self._in_band += band
+
+    def render_markers(self):
+        return [(self.start, (0.9, 0.6, 0.1, 0.8)), (self.goal, (0.1, 0.8, 0.2, 0.8))]
+
+    # ------------------------------------------------------------------ observation and score
+    def _task_obs(self):
+        fn_hat = float(self.surface_force_estimate(0, (0.0, 0.0, 1.0))[2])
+        return np.concatenate([self.goal, [self.target_force], [0.0, 0.0, 1.0], [fn_hat]])
+
+    def _task_privileged_obs(self):
+        return np.concatenate([self.hand.surface.point, [self._normal_force]])
+
+    def _evaluate(self):
+        tip = self.hand.tip_position()[0]
+        d = float(np.linalg.norm(tip[:2] - self.goal[:2]))
+        fn, fs = self._normal_force, self.target_force
+        frac = self._in_band / self._samples if self._samples else 0.0
+        success = (
+            d < self.goal_tolerance
+            and abs(fn - fs) < self.force_tolerance
+            and frac >= self.band_fraction_required
+            and self._wiped >= self.wiped_fraction_required * self.length
+        )
+        info = {
+            "is_success": success,
+            "goal_distance": d,
+            "normal_force": fn,
+            "force_error": fn - fs,
+            "band_fraction": frac,
+            "wiped_distance": self._wiped,
+            "stroke_length": self.length,
+            "target_force": fs,
+        }
+        return float(-100.0 * d - 2.0 * abs(fn - fs)), False, info
+
+
+def park_objects(env: DLRHitEnv, bodies, keep: int | None = None) -> None:
+    """Take the free objects ``bodies`` (body ids) out of the scene, except ``keep``: invisible, without
+    collisions, and held still by a large damping on their free joints, far below the floor."""
+    m, d = env.model, env.data
+    for k, b in enumerate(bodies):
+        if b == keep:
+            continue
+        jnt = m.body_jntadr[b]
+        qadr, dadr = m.jnt_qposadr[jnt], m.jnt_dofadr[jnt]
+        d.qpos[qadr : qadr + 7] = (0.3 * k, 0.5, -1.0, 1.0, 0.0, 0.0, 0.0)
+        d.qvel[dadr : dadr + 6] = 0.0
+        m.dof_damping[dadr : dadr + 6] = 1e6
+        geoms = np.flatnonzero(m.geom_bodyid == b)
+        m.geom_contype[geoms] = 0
+        m.geom_conaffinity[geoms] = 0
+        m.geom_rgba[geoms, 3] = 0.0

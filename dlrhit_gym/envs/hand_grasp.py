@@ -1,0 +1,237 @@
+"""``DLRHit/HandGrasp-v0``: grasp an object off a support, keep it when the support drops and a push hits."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .base import POSITION_BOUND, DLRHitEnv
+from .finger_slide import park_objects
+
+OBJECTS = ("sphere", "cylinder", "box")
+
+
+class HandGraspEnv(DLRHitEnv):
+    """All five fingers over a table (palm down) with one object on it: sphere, upright cylinder or box.
+
+    The hand starts open above the object.  At t = 1.6 s the support (the table) drops 10 cm away; at a
+    random t ∈ [2.6, 2.8] s a horizontal push of 0.6–1.2 × the object's weight in a random direction acts on
+    it for 0.08 s.  The fingertips reach under the palm only 2–4 cm apart sideways, so the object is sized
+    to be pinched across world y, between the index and the ring finger (the middle finger passes over it):
+    the pad directions of this hand (all facing the palm side, the thumb mounted under the palm) leave no
+    thumb–finger opposition around an object standing on a table, and a curled finger reaches only
+    ±15° of abduction (about ±1.5 cm) sideways.  The hand starts open, the thumb tucked under the palm.
+
+    Per episode: shape uniform over sphere / cylinder / box; sphere radius 15–22 mm; cylinder radius 14–20 mm,
+    half-height 15–25 mm; box half-sizes 12–20 mm (x), 12–20 mm (y), 15–25 mm (z), yaw ±15°; mass 30–100 g;
+    centre x ∈ [160, 170] mm, y ∈ [8, 12] mm (midway between index and ring); the object stands on the table
+    top so that its grasp height is 115 mm above the world origin: 0.3 r below a sphere's equator, 12 mm
+    below the top of a cylinder or box (higher up, a wall would meet the medial links first).  Object contacts are
+    rigid (solref 4 ms, solimp 0.99–0.999) soft-finger contacts (condim 4, torsional friction 5 mm) — with
+    MuJoCo's default soft contacts a pinched object creeps out of the grasp at several mm/s.
+
+    ========================  =============================================================================
+    fingers                   all five; scene "table"
+    action                    15 / 30 / 45 in [−1, 1] (see :mod:`dlrhit_gym.envs.base`)
+    observation               24 per finger (impedance) + ``object_type`` (3, one-hot sphere/cylinder/box) +
+                              ``object_size`` (3, half-extents m: r,r,r | r,r,h | x,y,z) + ``object_start``
+                              (3, m, the object's initial centre, as from vision) + ``time`` (1, s)
+    privileged extras         true fingertip positions and forces (5 × (3 + 3)), ``object_position`` (3),
+                              ``object_quat`` (4), ``object_velocity`` (6, linear then angular),
+                              ``support_height`` (1, m)
+    reward                    held + touching − 10 · ‖p_obj − p_start‖ − max(0, F_peak − 6 N) per step:
+                              touching = 1 while ≥ 2 fingers touch the object, held = 1 while it is held
+                              after the drop, F_peak the step's largest fingertip contact force (TRUE)
+    success (``is_success``)  the support has dropped and the object was held at every step of the last
+                              1 s (≥ 2 fingers touch it, nothing but the hand touches it, its centre at
+                              most 2 cm below where it stood), and no fingertip contact force above 6 N
+                              since reset
+    episode                   3.6 s = 90 steps at 25 Hz; never terminates early
+    info metrics              ``held`` (bool), ``held_time`` (s), ``fingers_touching``, ``object_drop`` (m,
+                              how far below its start), ``peak_force`` (N), ``support_dropped``,
+                              ``pushed``, ``object_type``
+    ========================  =============================================================================
+
+    ``reset(options={"object": "box"})`` picks the shape instead of drawing it.
+    """
+
+    scene = "table"
+    task_fingers = ("thumb", "index", "middle", "ring", "little")
+    episode_seconds = 3.6
+    default_stiffness = 400.0
+    force_sample_hz = 250.0
+    drop_time = 1.6  # s
+    drop_distance = 0.1  # m
+    push_window = (2.6, 2.8)  # s, start of the push
+    push_duration = 0.08  # s
+    push_scale = (0.6, 1.2)  # × the object's weight
+    hold_seconds = 1.0
+    force_limit = 6.0  # N
+    max_fall = 0.02  # m
+    grasp_height = 0.115  # m, world z: the fingertips reach it with the distal links vertical
+    grip_below_top = 0.012  # m: cylinders and boxes are pinched this far below their top — a wall higher
+    # up would meet the medial links first (9 mm radius against the fingertips' 7 mm)
+    mass_range = (0.03, 0.1)  # kg
+    open_posture = {"thumb": (-15.0, 35.0, 50.0), "other": (0.0, 10.0, 10.0)}  # deg: thumb tucked under the palm
+    camera_config = {"lookat": (0.165, -0.005, 0.12), "distance": 0.3, "azimuth": 160.0, "elevation": -20.0}
+
+    def _setup(self):
+        m = self.model
+        self._bodies = [m.body(f"object_{s}").id for s in OBJECTS]
+        self._geoms = [m.geom(f"object_{s}").id for s in OBJECTS]
+        for g in self._geoms:  # rigid soft-finger contacts that dominate the mix with the fingertip geoms
+            m.geom_condim[g] = 4
+            m.geom_solref[g] = (0.004, 1.0)
+            m.geom_solimp[g, :3] = (0.99, 0.999, 0.001)
+            m.geom_solmix[g] = 1e3
+            m.geom_friction[g] = (1.0, 0.005, 0.0001)
+        self._surface = m.geom("surface").id
+        # which finger (0..4) each geom belongs to; 5 for the palm; −1 outside the hand
+        self._geom_finger = np.full(m.ngeom, -1)
+        for f, bodies in enumerate(self.hand.index.link_body):
+            self._geom_finger[np.isin(m.geom_bodyid, bodies)] = f
+        self._geom_finger[m.geom_bodyid == m.body("palm").id] = self.n
+
+    def _task_obs_components(self):
+        return [
+            ("object_type", 3, 0.0, 1.0),
+            ("object_size", 3, 0.0, 0.1),
+            ("object_start", 3, -POSITION_BOUND, POSITION_BOUND),
+            ("time", 1, 0.0, 1e3),
+        ]
+
+    def _task_privileged_components(self):
+        return [
+            ("object_position", 3, -10.0, 10.0),
+            ("object_quat", 4, -1.0, 1.0),
+            ("object_velocity", 6, -1e3, 1e3),
+            ("support_height", 1, -10.0, 10.0),
+        ]
+
+    # ------------------------------------------------------------------ episode
+    def _reset_posture(self, rng):
+        deg = [self.open_posture["thumb" if f == "thumb" else "other"] for f in self.fingers]
+        return np.deg2rad(np.array(deg, float))
+
+    def _reset_task(self, rng, options):
+        m, d = self.model, self.data
+        kind = int(rng.integers(3))
+        if options and "object" in options:
+            kind = OBJECTS.index(options["object"])
+        b, g = self._bodies[kind], self._geoms[kind]
+        park_objects(self, self._bodies, keep=b)
+        if kind == 0:
+            r = rng.uniform(0.015, 0.022)
+            size, half, rb = np.array([r, 0.0, 0.0]), np.array([r, r, r]), r
+            above_grip = 0.3 * r  # grasped below its equator: the fingertips cradle it
+            inertia = np.full(3, 0.4 * r * r)
+        elif kind == 1:
+            r, hz = rng.uniform(0.014, 0.02), rng.uniform(0.015, 0.025)
+            size, half, rb = np.array([r, hz, 0.0]), np.array([r, r, hz]), np.hypot(r, hz)
+            above_grip = self.grip_below_top - hz  # the centre lies below the grasp height
+            inertia = np.array([(3 * r * r + 4 * hz * hz) / 12, (3 * r * r + 4 * hz * hz) / 12, r * r / 2])
+        else:
+            half = np.array([rng.uniform(0.012, 0.02), rng.uniform(0.012, 0.02), rng.uniform(0.015, 0.025)])
+            size, rb = half.copy(), float(np.linalg.norm(half))
+            above_grip = self.grip_below_top - half[2]
+            inertia = (
+                np.array([half[1] ** 2 + half[2] ** 2, half[0] ** 2 + half[2] ** 2, half[0] ** 2 + half[1] ** 2]) / 3
+            )
+        mass = rng.uniform(*self.mass_range)
+        m.geom_size[g] = size
+        m.geom_rbound[g] = rb
+        m.geom_aabb[g] = np.concatenate([np.zeros(3), half])
+        m.body_mass[b] = mass
+        m.body_inertia[b] = mass * inertia
+        yaw = rng.uniform(-np.pi / 12, np.pi / 12) if kind > 0 else 0.0
+        for _ in range(50):
+            centre = np.array([rng.uniform(0.160, 0.170), rng.uniform(0.008, 0.012), self.grasp_height + above_grip])
+            jnt = m.body_jntadr[b]
+            qadr, dadr = m.jnt_qposadr[jnt], m.jnt_dofadr[jnt]
+            d.qpos[qadr : qadr + 7] = (*centre, np.cos(yaw / 2), 0.0, 0.0, np.sin(yaw / 2))
+            d.qvel[dadr : dadr + 6] = 0.0
+            support = centre[2] - half[2]
+            self.hand.set_surface([centre[0], centre[1], support], [0.0, 0.0, 1.0])
+            if not self.posture_collides(self._reset_posture(rng), clearance=0.003):
+                break
+        self.object_kind, self.object_body, self.object_geom = kind, b, g
+        self.object_half, self.object_mass, self.object_start = half, mass, centre.copy()
+        self._qadr, self._dadr = qadr, dadr
+        self.support_top = support
+        self._drop_step = int(round(self.drop_time * self.policy_hz))
+        self._push_step = int(round(rng.uniform(*self.push_window) * self.policy_hz))
+        self._push_steps = max(1, int(round(self.push_duration * self.policy_hz)))
+        angle = rng.uniform(0.0, 2.0 * np.pi)
+        self._push = (rng.uniform(*self.push_scale) * mass * 9.81) * np.array([np.cos(angle), np.sin(angle), 0.0])
+        self._hold_steps = int(round(self.hold_seconds * self.policy_hz))
+        self._peak = self._step_peak = 0.0
+        self._held_steps = 0
+        self.support_dropped = False
+        self.pushed = False
+
+    def _before_step(self):
+        k = self._steps  # index of the step about to run
+        if k == self._drop_step and not self.support_dropped:
+            p = self.hand.surface.point.copy()
+            p[2] -= self.drop_distance
+            self.hand.set_surface(p, [0.0, 0.0, 1.0])
+            self.support_dropped = True
+        push_on = self._push_step <= k < self._push_step + self._push_steps
+        self.data.xfrc_applied[self.object_body, :3] = self._push if push_on else 0.0
+        self.pushed = self.pushed or push_on
+        self._step_peak = 0.0
+
+    def _on_chunk(self, forces):
+        f = float(np.sqrt((forces * forces).sum(axis=1).max()))
+        self._peak = max(self._peak, f)
+        self._step_peak = max(self._step_peak, f)
+
+    def _object_contacts(self) -> tuple[int, bool]:
+        """(fingers touching the object with any link, whether it touches anything outside the hand)."""
+        d = self.data
+        if d.ncon == 0:
+            return 0, False
+        g1, g2 = d.contact.geom1, d.contact.geom2
+        g = self.object_geom
+        mine = (g1 == g) | (g2 == g)
+        others = np.where(g1[mine] == g, g2[mine], g1[mine])
+        owner = self._geom_finger[others]
+        return int(np.unique(owner[(owner >= 0) & (owner < self.n)]).size), bool(np.any(owner < 0))
+
+    # ------------------------------------------------------------------ observation and score
+    def _task_obs(self):
+        onehot = np.zeros(3)
+        onehot[self.object_kind] = 1.0
+        return np.concatenate([onehot, self.object_half, self.object_start, [self.time]])
+
+    def _task_privileged_obs(self):
+        d = self.data
+        return np.concatenate(
+            [d.qpos[self._qadr : self._qadr + 7], d.qvel[self._dadr : self._dadr + 6], [self.hand.surface.point[2]]]
+        )
+
+    def _evaluate(self):
+        pos = self.data.qpos[self._qadr : self._qadr + 3]
+        n_fingers, other = self._object_contacts()
+        fall = float(self.object_start[2] - pos[2])
+        held = n_fingers >= 2 and not other and fall <= self.max_fall
+        after_drop = self.support_dropped
+        self._held_steps = self._held_steps + 1 if (held and after_drop) else 0
+        success = after_drop and self._held_steps >= self._hold_steps and self._peak <= self.force_limit
+        reward = (
+            float(held and after_drop)
+            + float(n_fingers >= 2)
+            - 10.0 * float(np.linalg.norm(pos - self.object_start))
+            - max(0.0, self._step_peak - self.force_limit)
+        )
+        info = {
+            "is_success": success,
+            "held": held,
+            "held_time": self._held_steps * self.dt,
+            "fingers_touching": n_fingers,
+            "object_drop": fall,
+            "peak_force": self._peak,
+            "support_dropped": self.support_dropped,
+            "pushed": self.pushed,
+            "object_type": OBJECTS[self.object_kind],
+        }
+        return float(reward), False, info

@@ -1,0 +1,348 @@
+"""Hand-written baseline policies: one per task, driving the impedance interface from observations only.
+
+They show that the action space means what it says — a desired equilibrium x_d, a stiffness and a
+damping ratio go in, and the 5 kHz controller makes the fingertip and the contact force follow.  Each
+policy reads only the observation vector (through ``env.observation_layout``) and the env's documented
+action mapping (:meth:`~dlrhit_gym.envs.base.DLRHitEnv.target_to_action`, ``stiffness_to_action``, ...);
+none reads the simulator's hidden state.  They work in every ``impedance_mode`` and ``target_mode``: in
+"fixed" mode the policy's stiffness and damping requests are ignored and the env's fixed ones act.
+
+Reference success rates (agents/README.md)::
+
+    python -m dlrhit_gym.envs.scripted --episodes 50
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import gymnasium as gym
+import numpy as np
+
+from ..kinematics import L_INV
+from .base import IMPEDANCE_MODES, TARGET_MODES, DLRHitEnv, solve_ik
+
+
+class ScriptedPolicy:
+    """Base: turns (x_d, K, ξ) requests of every finger into an action of the env's mode."""
+
+    stiffness = 500.0  # N/m requested in the variable modes
+    damping_ratio = 0.7
+
+    def __init__(self, env: gym.Env):
+        self.env: DLRHitEnv = env.unwrapped
+        if self.env.control != "impedance":
+            raise ValueError(f"scripted policies drive control='impedance', not {self.env.control!r}")
+        self.layout = self.env.observation_layout
+        self.fingers = self.env.fingers
+        self.reset()
+
+    def reset(self) -> None:
+        """Call at every env reset."""
+
+    def get(self, obs, name: str) -> np.ndarray:
+        return np.asarray(obs[self.layout[name]], float)
+
+    def finger(self, obs, component: str) -> np.ndarray:
+        """(n,3) of a per-finger component, e.g. "tip_position"."""
+        return np.array([self.get(obs, f"{f}/{component}")[:3] for f in self.fingers])
+
+    def action(self, obs, x_d, stiffness=None, damping_ratio=None) -> np.ndarray:
+        env = self.env
+        n = env.n
+        current = self.finger(obs, "command")  # the commanded x_d (first 3 of the command block)
+        parts = [env.target_to_action(np.asarray(x_d, float).reshape(n, 3), current)]
+        if env.impedance_mode in ("variable_kp", "variable"):
+            k = self.stiffness if stiffness is None else stiffness
+            parts.append(np.clip(env.stiffness_to_action(np.broadcast_to(k, (n, 3))), -1, 1))
+        if env.impedance_mode == "variable":
+            xi = self.damping_ratio if damping_ratio is None else damping_ratio
+            parts.append(np.clip(env.damping_to_action(np.broadcast_to(xi, (n, 3))), -1, 1))
+        return np.hstack(parts).ravel().astype(np.float32)
+
+    def effective_stiffness(self, obs) -> np.ndarray:
+        """The stiffness that acts now (n,3) [N/m], from the observed command block."""
+        knorm = np.array([self.get(obs, f"{f}/command")[3:6] for f in self.fingers])
+        return self.env.stiffness_from_action(knorm)
+
+    def __call__(self, obs) -> np.ndarray:
+        raise NotImplementedError
+
+
+class FingerReachPolicy(ScriptedPolicy):
+    """Put x_d on the goal and correct the small static error from the encoder-based tip estimate."""
+
+    def reset(self):
+        self.offset = np.zeros(3)
+
+    def __call__(self, obs):
+        goal = self.get(obs, "goal")
+        tip = self.finger(obs, "tip_position")[0]
+        xd = self.finger(obs, "command")[0]
+        if np.linalg.norm(xd - goal - self.offset) < 1e-3:  # arrived: integrate the residual
+            self.offset = np.clip(self.offset + 0.5 * (goal - tip), -0.003, 0.003)
+        return self.action(obs, (goal + self.offset)[None])
+
+
+class FingerPressPolicy(ScriptedPolicy):
+    """Approach along −n until the sensed force rises, then put x_d F*/K beyond the contact point and
+    integrate the sensed normal-force error into x_d."""
+
+    stiffness = 300.0
+    approach_step = 0.0015  # m per step toward the wall
+    contact_force = 0.3  # N: the sensed normal force that ends the approach
+    gain = 0.5  # of the force error per step
+
+    def reset(self):
+        self.contact = None
+
+    def __call__(self, obs):
+        n = self.get(obs, "surface_normal")
+        fs = float(self.get(obs, "target_force")[0])
+        fn = float(self.get(obs, "normal_force_estimate")[0])
+        tip = self.finger(obs, "tip_position")[0]
+        xd = self.finger(obs, "command")[0]
+        k = float(self.effective_stiffness(obs)[0] @ (n * n))  # K along n of the diagonal stiffness
+        if self.contact is None:
+            if fn < self.contact_force:
+                return self.action(obs, (xd - self.approach_step * n)[None])
+            self.contact = tip.copy()
+            self.depth = fs / k
+        else:
+            self.depth += self.gain * (fs - fn) / k
+        return self.action(obs, (self.contact - self.depth * n)[None])
+
+
+class FingerSlidePolicy(ScriptedPolicy):
+    """Touch down, ramp the sensed normal force up to F* through the depth of x_d below the contact, then
+    move a reference point from the start to the goal; x_d leads it along the stroke by the friction lag
+    μ F*/K (μ = 1 assumed, an upper bound) trimmed by a slowly integrated position error."""
+
+    stiffness = 300.0  # N/m: a stiffer x_d turns each step's jump of x_d into a jolt of the normal force
+    damping_ratio = 1.2
+    approach_step = 0.001  # m per step down
+    contact_force = 0.15  # N
+    ramp = 0.5  # N per step while the force builds up
+    speed = 0.0008  # m per step of the reference (2 cm/s at 25 Hz) with ξ ≥ 1 ...
+    slow_speed = 0.0006  # ... and with less damping (the fixed modes' ξ = 0.7): each x_d step rings more
+    gain = 0.4  # of the normal-force error per step
+    track_gain = 0.1  # of the along-stroke position error per step
+    friction = 1.0  # assumed friction coefficient (the policy is not told the table's)
+
+    def reset(self):
+        self.contact = None
+
+    def __call__(self, obs):
+        n = self.get(obs, "surface_normal")
+        goal = self.get(obs, "goal")
+        fs = float(self.get(obs, "target_force")[0])
+        fn = float(self.get(obs, "normal_force_estimate")[0])
+        tip = self.finger(obs, "tip_position")[0]
+        xd = self.finger(obs, "command")[0]
+        k = self.effective_stiffness(obs)[0]
+        kn = float(k @ (n * n))
+        if self.contact is None:
+            if fn < self.contact_force:
+                return self.action(obs, (xd - self.approach_step * n)[None])
+            self.contact = tip.copy()
+            self.depth = fn / kn
+            self.ref = tip - (tip @ n) * n
+            self.trim = 0.0
+            self.ramping = True
+        if self.ramping:
+            self.depth += min(self.ramp, fs - fn) / kn if fn < fs else 0.0
+            self.ramping = fn < fs - 0.1
+        else:
+            self.depth += self.gain * (fs - fn) / kn
+        plane = goal - (goal @ n) * n
+        tip_plane = tip - (tip @ n) * n
+        u = plane - self.ref
+        dist = np.linalg.norm(u)
+        xi = float(self.get(obs, f"{self.fingers[0]}/command")[6:9].min())
+        speed = self.speed if xi >= 1.0 else self.slow_speed
+        if not self.ramping and dist > 1e-9:
+            self.ref = self.ref + u * min(1.0, speed / dist)
+        stroke = plane - self.contact + (self.contact @ n) * n
+        u = stroke / max(np.linalg.norm(stroke), 1e-9)
+        kt = float(k @ (u * u))
+        if not self.ramping:
+            self.trim = float(np.clip(self.trim + self.track_gain * (self.ref - tip_plane) @ u, -0.005, 0.005))
+        lead = (self.friction * fs / kt + self.trim) * u if not self.ramping else 0.0
+        x = self.ref + lead + ((self.contact @ n) - self.depth) * n
+        return self.action(obs, x[None])
+
+
+class HandReachPolicy(ScriptedPolicy):
+    """Inverse kinematics of each finger's goal (the robot's own kinematic model), then x_d along the forward
+    kinematics of a straight line in joint space — a straight Cartesian path would drag the thumb through
+    the other fingers."""
+
+    move_steps = 20  # steps of the joint-space interpolation (0.8 s at 25 Hz)
+
+    def reset(self):
+        self.plan = None
+        self.k = 0
+
+    def get(self, obs, name):
+        return np.asarray(obs["observation"][self.layout[name]], float)
+
+    def __call__(self, obs):
+        env = self.env
+        goal = np.asarray(obs["desired_goal"], float).reshape(-1, 3)
+        if self.plan is None:
+            q0 = np.clip(self.finger(obs, "motor_position") @ L_INV.T, env.q_lo, env.q_hi)
+            q1 = np.array([solve_ik(env.hand, f, goal[f], q0[f])[0] for f in range(env.n)])
+            self.plan = (q0, q1)
+        self.k += 1
+        s = min(1.0, self.k / self.move_steps)
+        q0, q1 = self.plan
+        x_d = goal if s >= 1.0 else env.tips_at(q0 + s * (q1 - q0))
+        return self.action(obs, x_d)
+
+
+class HandGraspPolicy(ScriptedPolicy):
+    """Pinch across world y between the index finger (+y side) and the ring finger (−y side): move above
+    the object's flanks, descend to the grasp height, close until each finger senses the contact, squeeze
+    to a grip force by integrating the sensed force error, then lift 8 mm and hold.  Thumb, middle and
+    little finger keep their open posture."""
+
+    stiffness = 400.0
+    grip = 2.0  # N per finger
+    clearance = 0.008  # m between fingertip and object flank before closing
+    close_step = 0.0015  # m per step while closing ...
+    touch_step = 0.0005  # ... and within 3 mm of where a (possibly turned) box's corner may be
+    contact_force = 0.3  # N sensed, ends the closing
+    gain = 0.3
+    lift = 0.008  # m
+    pair = (("index", 1.0), ("ring", -1.0))
+
+    def reset(self):
+        self.phase = "approach"
+        self.depth = {}
+        self.lifted = 0.0
+
+    def __call__(self, obs):
+        env = self.env
+        start = self.get(obs, "object_start")
+        half = self.get(obs, "object_size")
+        kind = int(np.argmax(self.get(obs, "object_type")))
+        xd = self.finger(obs, "command")
+        tips = self.finger(obs, "tip_position")
+        force = self.finger(obs, "tip_force")
+        target = xd.copy()
+        # the task's grasp height: 0.3 r below a sphere's equator, 12 mm below the top of a cylinder or box
+        z_grip = start[2] - 0.3 * half[0] if kind == 0 else start[2] + half[2] - env.grip_below_top
+        x_pad = start[0] - env.hand.params.geometry.tip_radius  # the pad faces −x: capsule axis over the centre
+        flank = half[1] + env.hand.params.geometry.tip_radius
+        near = (np.hypot(half[0], half[1]) if kind == 2 else half[1]) + env.hand.params.geometry.tip_radius + 0.003
+        idx = {f: self.fingers.index(f) for f, _ in self.pair}
+        if self.phase == "approach":
+            for f, s in self.pair:
+                target[idx[f]] = (x_pad, start[1] + s * (flank + self.clearance), z_grip + 0.03)
+            if all(np.linalg.norm(tips[idx[f]] - target[idx[f]]) < 0.003 for f, _ in self.pair):
+                self.phase = "descend"
+        elif self.phase == "descend":
+            for f, s in self.pair:
+                target[idx[f]] = (x_pad, start[1] + s * (flank + self.clearance), z_grip)
+            if all(abs(tips[idx[f], 2] - z_grip) < 0.002 for f, _ in self.pair):
+                self.phase = "close"
+                self.y = {f: start[1] + s * (flank + self.clearance) for f, s in self.pair}
+        else:
+            for f, s in self.pair:
+                sensed = s * force[idx[f], 1]
+                if f not in self.depth:
+                    if sensed < self.contact_force:
+                        slow = s * (self.y[f] - start[1]) < near
+                        self.y[f] -= s * (self.touch_step if slow else self.close_step)
+                    else:
+                        self.depth[f] = 0.0
+                else:
+                    self.depth[f] += self.gain * (self.grip - sensed) / self.stiffness
+                    self.depth[f] = min(max(self.depth[f], -0.005), 0.02)
+                y = self.y[f] - s * self.depth.get(f, 0.0)
+                target[idx[f]] = (x_pad, y, z_grip + self.lifted)
+            if len(self.depth) == len(self.pair):
+                self.lifted = min(self.lift, self.lifted + 0.001)
+        return self.action(obs, target)
+
+
+POLICIES: dict[str, type[ScriptedPolicy]] = {
+    "DLRHit/FingerReach-v0": FingerReachPolicy,
+    "DLRHit/FingerPress-v0": FingerPressPolicy,
+    "DLRHit/FingerSlide-v0": FingerSlidePolicy,
+    "DLRHit/HandReach-v0": HandReachPolicy,
+    "DLRHit/HandReachDense-v0": HandReachPolicy,
+    "DLRHit/HandGrasp-v0": HandGraspPolicy,
+}
+
+
+def scripted_policy(env: gym.Env) -> ScriptedPolicy:
+    """The scripted policy of an env made by ``gym.make`` (looked up by its id, else by its task class);
+    call its ``reset()`` after every ``env.reset()``."""
+    unwrapped = env.unwrapped
+    spec = getattr(unwrapped, "spec", None)
+    if spec is not None and spec.id in POLICIES:
+        return POLICIES[spec.id](env)
+    for env_id, policy in POLICIES.items():
+        if type(unwrapped).__name__ == gym.spec(env_id).entry_point.split(":")[1]:
+            return policy(env)
+    raise ValueError(f"no scripted policy for {type(unwrapped).__name__}; known: {tuple(POLICIES)}")
+
+
+def evaluate(env_id: str, episodes: int = 50, seed: int = 0, **make_kwargs) -> dict:
+    """Run the scripted policy of ``env_id`` for ``episodes`` episodes (seeds seed, seed+1, ...)."""
+    env = gym.make(env_id, **make_kwargs)
+    policy = scripted_policy(env)
+    successes, returns, steps = [], [], 0
+    t0 = time.perf_counter()
+    for ep in range(episodes):
+        obs, info = env.reset(seed=seed + ep)
+        policy.reset()
+        ret, done = 0.0, False
+        while not done:
+            obs, r, terminated, truncated, info = env.step(policy(obs))
+            ret += r
+            steps += 1
+            done = terminated or truncated
+        successes.append(bool(info["is_success"]))
+        returns.append(ret)
+    wall = time.perf_counter() - t0
+    env.close()
+    return {
+        "env_id": env_id,
+        "episodes": episodes,
+        "success_rate": float(np.mean(successes)),
+        "mean_return": float(np.mean(returns)),
+        "steps_per_s": steps / wall,
+        "successes": successes,
+    }
+
+
+def main(argv: list[str] | None = None) -> list[dict]:
+    ap = argparse.ArgumentParser(description="Success rates of the scripted baselines (a Markdown table)")
+    ap.add_argument("--episodes", type=int, default=50)
+    ap.add_argument("--seed", type=int, default=0, help="episode k uses seed + k")
+    ap.add_argument("--env", action="append", help="env id (repeatable); default: every task")
+    ap.add_argument("--impedance-mode", action="append", choices=IMPEDANCE_MODES, help="repeatable; default: all three")
+    ap.add_argument("--target-mode", default="delta", choices=TARGET_MODES)
+    args = ap.parse_args(argv)
+    ids = args.env or list(POLICIES)
+    modes = args.impedance_mode or list(IMPEDANCE_MODES)
+    rows = []
+    print(f"| {'env id':<26} | impedance_mode | target_mode | episodes | success | mean return | env steps/s |")
+    print(f"|{'-' * 28}|----------------|-------------|----------|---------|-------------|-------------|")
+    for env_id in ids:
+        for mode in modes:
+            r = evaluate(env_id, args.episodes, args.seed, impedance_mode=mode, target_mode=args.target_mode)
+            rows.append({**r, "impedance_mode": mode, "target_mode": args.target_mode})
+            print(
+                f"| {env_id:<26} | {mode:<14} | {args.target_mode:<11} | {r['episodes']:>8} | "
+                f"{100 * r['success_rate']:6.0f}% | {r['mean_return']:11.2f} | {r['steps_per_s']:11.0f} |",
+                flush=True,
+            )
+    return rows
+
+
+if __name__ == "__main__":
+    main()

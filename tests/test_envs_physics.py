@@ -1,0 +1,345 @@
+"""The environments mean what they say: the action sets the impedance the fingertip shows, the tasks'
+reset distributions are what their docstrings promise, and the scripted baselines solve the tasks."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import dlrhit_gym.envs  # noqa: F401
+from dlrhit_gym.envs import RANDOMIZATION
+from dlrhit_gym.envs.base import solve_ik
+from dlrhit_gym.envs.scripted import POLICIES, evaluate
+from dlrhit_gym.kinematics import joint_compliance
+from dlrhit_gym.params import COUPLING, DISTAL_MAP
+
+STATIC_ERROR = 2e-4  # m: the paper's static positioning error bound (< 0.2 mm), which the Hand reproduces
+
+
+def make(env_id, **kw):
+    kw.setdefault("disable_env_checker", True)
+    return gym.make(env_id, **kw)
+
+
+def hold(env, action, steps):
+    for _ in range(steps):
+        out = env.step(action)
+    return out
+
+
+def cartesian_compliance(hand, K_x):
+    """Compliance the fingertip shows (index finger): the commanded K_x in series with the joint springs —
+    the impedance law acts on motor positions, so the transmission's deflection under load adds on."""
+    q = hand.joint_positions()[0, :3]
+    J = hand.chains.tip_jacobian(0, DISTAL_MAP @ q) @ DISTAL_MAP
+    return np.linalg.inv(K_x) + J @ joint_compliance(hand.params.drive.stiffness) @ J.T
+
+
+# ---------------------------------------------------------------- the impedance the action commands
+@pytest.mark.parametrize(("mode", "k"), [("fixed", (300.0, 600.0, 900.0)), ("variable_kp", (1200.0, 150.0, 400.0))])
+def test_commanded_stiffness_is_the_stiffness_the_fingertip_shows(mode, k):
+    env = make("DLRHit/FingerReach-v0", impedance_mode=mode, stiffness=(300.0, 600.0, 900.0))
+    u = env.unwrapped
+    env.reset(seed=1)
+    a = np.zeros(3) if mode == "fixed" else np.concatenate([np.zeros(3), u.stiffness_to_action(k)])
+    _, _, _, _, info = hold(env, a.astype(np.float32), 10)
+    np.testing.assert_allclose(info["stiffness"][0], k, rtol=1e-6)  # float32 actions
+    np.testing.assert_allclose(np.diagonal(u.hand.stiffness[0]), info["stiffness"][0], rtol=1e-12)
+    hand = u.hand
+    for axis in range(3):
+        x0 = hand.tip_position()[0]
+        force = np.zeros(3)
+        force[axis] = min(0.5, 0.0015 * k[axis])  # about 1.5 mm: the compliance is a linearisation
+        hand.apply_tip_force(force[None], 0.6)  # hold x_d, push the fingertip, let it settle
+        dx = hand.tip_position()[0] - x0
+        expected = cartesian_compliance(hand, np.diag(k)) @ force
+        np.testing.assert_allclose(dx, expected, atol=STATIC_ERROR)
+        hand.run(0.4)  # release
+
+
+def test_stiffness_and_damping_actions_map_onto_their_ranges():
+    env = make("DLRHit/FingerReach-v0", impedance_mode="variable", stiffness_range=(50, 2000), damping_range=(0.3, 1.5))
+    u = env.unwrapped
+    env.reset(seed=0)
+    a = np.array([0, 0, 0, -1, 0, 1, -1, 0, 1], np.float32)
+    _, _, _, _, info = env.step(a)
+    np.testing.assert_allclose(info["stiffness"][0], [50.0, np.sqrt(50.0 * 2000.0), 2000.0])
+    np.testing.assert_allclose(info["damping_ratio"][0], [0.3, 0.9, 1.5])
+    np.testing.assert_allclose(u.hand.damping_ratio[0], [0.3, 0.9, 1.5])
+    k = np.array([77.0, 444.0, 1999.0])
+    np.testing.assert_allclose(u.stiffness_from_action(u.stiffness_to_action(k)), k)
+    np.testing.assert_allclose(u.damping_from_action(u.damping_to_action([0.4, 1.0])), [0.4, 1.0])
+
+
+def test_delta_targets_step_from_the_commanded_target_and_stay_in_the_box():
+    env = make("DLRHit/FingerReach-v0", max_target_step=0.004)
+    u = env.unwrapped
+    env.reset(seed=0)
+    x0 = u.hand.target[0]
+    _, _, _, _, info = env.step(np.array([1.0, -0.5, 0.25], np.float32))
+    np.testing.assert_allclose(info["x_d"][0] - x0, [0.004, -0.002, 0.001], atol=1e-12)
+    for _ in range(60):  # keep pushing: x_d stops at the box
+        _, _, _, _, info = env.step(np.array([1.0, 1.0, 1.0], np.float32))
+    np.testing.assert_allclose(info["x_d"][0], u.box_hi[0])
+
+
+def test_absolute_targets_span_the_reachable_box():
+    env = make("DLRHit/FingerReach-v0", target_mode="absolute")
+    u = env.unwrapped
+    env.reset(seed=0)
+    for a, corner in ((-1.0, u.box_lo), (1.0, u.box_hi)):
+        _, _, _, _, info = env.step(np.full(3, a, np.float32))
+        np.testing.assert_allclose(info["x_d"], corner)
+    # the box is the fingertip workspace: every corner is the extreme of some posture within the limits
+    q = np.stack(np.meshgrid(*[np.linspace(u.q_lo[k], u.q_hi[k], 5) for k in range(3)]), -1).reshape(-1, 3)
+    tips = np.array([u.hand.chains.tip_position(0, DISTAL_MAP @ p) for p in q])
+    assert np.all(tips >= u.box_lo[0] - 1e-9) and np.all(tips <= u.box_hi[0] + 1e-9)
+
+
+def test_joint_position_control_reaches_the_commanded_joints():
+    env = make("DLRHit/FingerReach-v0", control="joint_position", target_mode="absolute")
+    u = env.unwrapped
+    env.reset(seed=0)
+    a = np.array([0.3, -0.2, 0.4], np.float32)
+    q_d = u.q_lo + (a + 1) / 2 * (u.q_hi - u.q_lo)
+    obs, *_ = hold(env, a, 25)
+    np.testing.assert_allclose(obs[u.observation_layout["index/command"]], COUPLING @ q_d)
+    # PD on the motors with gravity compensation: the motors settle on θ_d up to the residual motor friction
+    # (α B_θ/B after compensation, ≤ 0.008 N·m) over kp, and the links sag by K⁻¹ g through the springs
+    theta = u.hand.motor_positions()[0]
+    assert np.max(np.abs(theta - COUPLING @ q_d)) < 0.04 * 0.2 / u.joint_kp
+    q = u.hand.joint_positions()[0, :3]
+    assert np.max(np.abs(q - q_d)) < 5e-3
+
+
+def test_motor_torque_control_drives_the_motors():
+    env = make("DLRHit/FingerReach-v0", control="motor_torque")
+    u = env.unwrapped
+    lim = np.asarray(u.hand.params.drive.torque_limit)
+    for motor in range(3):
+        for sign in (1.0, -1.0):
+            env.reset(seed=0)
+            theta0 = u.hand.motor_positions()[0]
+            a = np.zeros(3, np.float32)
+            a[motor] = 0.5 * sign
+            obs, *_ = env.step(a)
+            np.testing.assert_allclose(obs[u.observation_layout["index/command"]], a * lim)
+            np.testing.assert_allclose(u.data.ctrl[u.hand.index.actuator[0]], a * lim)
+            moved = u.hand.motor_positions()[0] - theta0
+            assert np.sign(moved[motor]) == sign  # the torque turns its motor its way
+            assert abs(moved[motor]) > np.max(np.abs(np.delete(moved, motor)))
+
+
+# ---------------------------------------------------------------- sensing
+def test_batched_force_estimate_matches_the_hands_estimate_and_contact_forces_match():
+    env = make("DLRHit/HandGrasp-v0")
+    u = env.unwrapped
+    env.reset(seed=2)
+    policy = POLICIES["DLRHit/HandGrasp-v0"](env)
+    obs, _ = env.reset(seed=2)
+    for _ in range(40):
+        obs, *_ = env.step(policy(obs))
+    assert u.data.ncon >= 2
+    np.testing.assert_allclose(u.true_tip_forces(), u.hand.tip_force(), atol=1e-9)
+    est = u.force_estimates()
+    np.testing.assert_allclose(est, u.hand.estimated_tip_force(), atol=0.02)  # q̄ iterated vs warm-started
+    for f in u.fingers:
+        np.testing.assert_allclose(obs[u.observation_layout[f"{f}/tip_force"]], est[u.fingers.index(f)])
+
+
+def test_surface_force_estimate_tracks_the_true_normal_force_while_wiping():
+    env = make("DLRHit/FingerSlide-v0", impedance_mode="variable")
+    policy = POLICIES["DLRHit/FingerSlide-v0"](env)
+    obs, _ = env.reset(seed=4)
+    L = env.unwrapped.observation_layout
+    errors = []
+    for _ in range(70):
+        obs, _, _, _, info = env.step(policy(obs))
+        if info["normal_force"] > 1.0:
+            errors.append(obs[L["normal_force_estimate"]][0] - info["tip_force"][0, 2])
+    assert len(errors) > 30
+    # quasi-static estimate from the torque sensors (σ = 2 mN·m): a few percent of the 2 N
+    assert np.sqrt(np.mean(np.square(errors))) < 0.1
+
+
+# ---------------------------------------------------------------- task distributions
+def test_reach_goals_are_reachable_postures():
+    env = make("DLRHit/FingerReach-v0")
+    u = env.unwrapped
+    for seed in range(8):
+        obs, info = env.reset(seed=seed)
+        goal = obs[u.observation_layout["goal"]]
+        q, err = solve_ik(u.hand, 0, goal, np.array(u.hand.params.posture.reset["index"]))
+        assert err < 1e-6 and np.all(q >= u.q_lo) and np.all(q <= u.q_hi)
+        assert info["distance"] >= 0.01
+
+
+def test_hand_reach_goals_are_collision_free_and_reward_is_vectorised():
+    env = make("DLRHit/HandReach-v0")
+    u = env.unwrapped
+    obs, info = env.reset(seed=0)
+    assert obs["desired_goal"].shape == (15,)
+    achieved, desired = obs["achieved_goal"], obs["desired_goal"]
+    np.testing.assert_allclose(achieved, u.hand.controller_tip_position().ravel())
+    batch = u.compute_reward(np.stack([achieved, desired]), np.stack([desired, desired]), [info, info])
+    assert batch.shape == (2,) and batch.dtype == np.float32
+    assert batch[0] == -1.0 and batch[1] == 0.0
+    dense = make("DLRHit/HandReachDense-v0").unwrapped
+    d = dense.compute_reward(np.stack([achieved, desired]), np.stack([desired, desired]), None)
+    np.testing.assert_allclose(d, [-np.linalg.norm(achieved - desired), 0.0])
+    obs, reward, *_ = env.step(env.action_space.sample())
+    assert reward == u.compute_reward(obs["achieved_goal"], obs["desired_goal"], {})
+
+
+def test_her_trains_on_hand_reach():
+    from stable_baselines3 import SAC, HerReplayBuffer
+
+    env = make("DLRHit/HandReach-v0", max_episode_steps=5)
+    model = SAC(
+        "MultiInputPolicy",
+        env,
+        replay_buffer_class=HerReplayBuffer,
+        replay_buffer_kwargs={"n_sampled_goal": 2, "goal_selection_strategy": "future"},
+        learning_starts=20,
+        batch_size=16,
+        policy_kwargs={"net_arch": [32]},
+        seed=0,
+        device="cpu",
+    )
+    model.learn(40)
+    assert model.replay_buffer.size() > 0
+
+
+def test_press_wall_varies_as_documented():
+    env = make("DLRHit/FingerPress-v0")
+    u = env.unwrapped
+    tilts, forces, gaps = [], [], []
+    for seed in range(12):
+        obs, info = env.reset(seed=seed)
+        h = u.hand
+        pad = h.data.xmat[h.index.distal_body[0]].reshape(3, 3)[:, 1]
+        tilts.append(np.degrees(np.arccos(np.clip(-pad @ u.surface_normal, -1, 1))))
+        forces.append(obs[u.observation_layout["target_force"]][0])
+        gaps.append((u.surface_point - h.tip_position()[0]) @ pad)
+        np.testing.assert_allclose(h.surface.normal, obs[u.observation_layout["surface_normal"]])
+        assert u.data.ncon == 0  # the wall does not touch the finger at reset
+    assert max(tilts) <= 15.0 + 1e-9 and max(tilts) > 5.0
+    assert 1.0 <= min(forces) and max(forces) <= 5.0
+    assert np.all(np.abs(np.array(gaps) - 0.011) <= 0.004 + 1e-12)
+
+
+def test_slide_stroke_fits_the_workspace():
+    env = make("DLRHit/FingerSlide-v0")
+    u = env.unwrapped
+    for seed in range(6):
+        obs, info = env.reset(seed=seed)
+        goal = obs[u.observation_layout["goal"]]
+        assert 0.03 <= info["stroke_length"] <= 0.05
+        assert goal[2] == pytest.approx(u.hand.surface.point[2])
+        # the fingertip hovers 8 mm above the table, over the start point
+        q = u.hand.joint_positions()[0, :3]
+        assert u.lowest_tip_point(q) - goal[2] == pytest.approx(0.008, abs=3e-4)
+        assert np.linalg.norm(u.hand.tip_position()[0, :2] - u.start[:2]) < 1e-3
+        assert u.data.ncon == 0
+
+
+def test_grasp_support_drops_and_push_hits_on_schedule():
+    env = make("DLRHit/HandGrasp-v0", privileged=True)
+    u = env.unwrapped
+    obs, info = env.reset(seed=5)
+    L = u.observation_layout
+    half = obs[L["object_size"]]
+    assert 0.012 <= half[1] <= 0.022 and 0.03 <= u.object_mass <= 0.1
+    top = u.hand.surface.point[2]
+    np.testing.assert_allclose(top, u.object_start[2] - half[2])
+    parked = [b for b in u._bodies if b != u.object_body]
+    assert all(u.model.geom_contype[u.model.body_geomadr[b]] == 0 for b in parked)
+    a = np.zeros(env.action_space.shape, np.float32)
+    pushes = []
+    for k in range(1, 91):
+        obs, _, _, _, info = env.step(a)
+        assert info["support_dropped"] == (k > u._drop_step)
+        pushes.append(np.linalg.norm(u.data.xfrc_applied[u.object_body, :3]))
+    assert obs[L["support_height"]][0] == pytest.approx(top - 0.1)
+    assert sum(p > 0 for p in pushes) == u._push_steps
+    assert info["pushed"] and not info["is_success"]  # an open hand drops the object
+    assert info["object_drop"] > 0.05
+
+
+def test_randomisation_changes_the_plant_not_the_controller():
+    env = make("DLRHit/FingerPress-v0", randomize=True)
+    u = env.unwrapped
+    m, ix = u.model, u.hand.index
+    nominal_k = np.asarray(u.hand.params.drive.stiffness)
+    seen = []
+    for seed in range(4):
+        env.reset(seed=seed)
+        ratio = m.tendon_stiffness[ix.tendon[0]] / nominal_k
+        lo, hi = RANDOMIZATION["transmission_stiffness"]
+        assert np.all((ratio >= lo) & (ratio <= hi))
+        seen.append(ratio)
+        np.testing.assert_allclose(u.hand.params.drive.stiffness, nominal_k)  # the controller's belief
+        assert u.hand.params.sensors.torque_noise != pytest.approx(2e-3) or seed > 0
+    assert np.ptp(np.array(seen), axis=0).min() > 0
+    plain = make("DLRHit/FingerPress-v0")
+    plain.reset(seed=0)
+    np.testing.assert_allclose(plain.unwrapped.model.tendon_stiffness[ix.tendon[0]], nominal_k)
+
+
+def test_other_policy_rates_keep_the_simulated_time():
+    env = make("DLRHit/FingerReach-v0", policy_hz=50)
+    u = env.unwrapped
+    env.reset(seed=0)
+    assert u.ticks_per_step == 100
+    hold(env, np.zeros(3, np.float32), 5)
+    assert u.hand.time == pytest.approx(0.1)
+
+
+# ---------------------------------------------------------------- scripted baselines
+def test_scripted_press_reaches_the_target_force():
+    env = make("DLRHit/FingerPress-v0")
+    policy = POLICIES["DLRHit/FingerPress-v0"](env)
+    for seed in (0, 1):
+        obs, _ = env.reset(seed=seed)
+        policy.reset()
+        done = False
+        while not done:
+            obs, _, term, trunc, info = env.step(policy(obs))
+            done = term or trunc
+        assert abs(info["normal_force"] - info["target_force"]) < 0.25
+        assert info["peak_force"] <= 8.0 and info["is_success"]
+
+
+@pytest.mark.parametrize(
+    ("env_id", "kwargs", "episodes"),
+    [
+        ("DLRHit/FingerReach-v0", {}, 3),
+        ("DLRHit/HandReach-v0", {"impedance_mode": "variable_kp"}, 2),
+        ("DLRHit/FingerSlide-v0", {"impedance_mode": "variable"}, 2),
+        ("DLRHit/HandGrasp-v0", {"target_mode": "delta"}, 2),
+    ],
+)
+def test_scripted_baselines_solve_their_tasks(env_id, kwargs, episodes):
+    result = evaluate(env_id, episodes=episodes, seed=0, **kwargs)
+    assert result["success_rate"] == 1.0, result
+
+
+def test_scripted_policy_lookup():
+    from dlrhit_gym.envs.hand_reach import HandReachEnv
+    from dlrhit_gym.envs.scripted import HandReachPolicy, scripted_policy
+
+    assert isinstance(scripted_policy(make("DLRHit/HandReachDense-v0").unwrapped), HandReachPolicy)
+    assert isinstance(scripted_policy(HandReachEnv()), HandReachPolicy)  # not made by gym.make
+
+
+def test_scripted_policies_refuse_other_controls():
+    with pytest.raises(ValueError, match="impedance"):
+        POLICIES["DLRHit/FingerReach-v0"](make("DLRHit/FingerReach-v0", control="motor_torque"))
+
+
+def test_env_throughput_benchmark_reports_rows():
+    from dlrhit_gym.benchmarks.env_throughput import env_throughput
+
+    (row,) = env_throughput(["DLRHit/FingerReach-v0"], seconds=0.2, repeats=1)
+    assert row["task"] == "DLRHit/FingerReach-v0" and row["steps_per_s"] > 0 and row["ratio"] > 1.0
