@@ -5,7 +5,9 @@ compensation + q̄(θ) gravity compensation + impedance law with double-diagonal
 torque loop.  Both are timed in the same run on the same model (bare: a copy of the hand's MjData
 stepped from the same state with the motor torques held), best of several repeats.
 
-    python benchmarks/throughput.py [--seconds 2] [--repeats 5] [--envs]
+Then the env steps per second of every task (``benchmarks/env_throughput.py``).
+
+    python benchmarks/throughput.py [--seconds 2] [--repeats 5] [--no-envs]
 """
 
 from __future__ import annotations
@@ -45,16 +47,17 @@ def main(argv: list[str] | None = None) -> list[dict]:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seconds", type=float, default=2.0, help="simulated seconds per repeat")
     ap.add_argument("--repeats", type=int, default=5)
-    ap.add_argument("--envs", action="store_true", help="also time env steps (benchmarks/env_throughput.py)")
+    ap.add_argument("--no-envs", action="store_true", help="skip the env-step timings")
     args = ap.parse_args(argv)
     rows = [tick_cost(f, args.seconds, args.repeats) for f in (("index",), FINGERS)]
     print(f"{'fingers':>7} | {'tick [µs]':>9} | {'mj_step [µs]':>12} | {'ratio':>5} | {'ticks/s':>8}")
     for r in rows:
         cells = (f"{r['fingers']:>7}", f"{r['tick_us']:9.2f}", f"{r['mj_step_us']:12.2f}", f"{r['ratio']:5.2f}")
         print(" | ".join(cells) + f" | {r['ticks_per_s']:8.0f}")
-    if args.envs:
+    if not args.no_envs:
         from dlrhit_gym.benchmarks.env_throughput import main as env_main
 
+        print()
         env_main([])
     return rows
 

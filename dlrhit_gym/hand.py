@@ -20,7 +20,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from . import _kernel
+from . import _kernel, stability
 from .friction import FrictionParams
 from .kinematics import L_INV, FingerChains, joint_compliance
 from .mjcf import SCENES, TIMESTEP
@@ -127,6 +127,8 @@ class Hand:
         if control_hz <= 0 or abs(n_sub - round(n_sub)) > 1e-9:
             valid = [PHYSICS_HZ // k for k in (1, 2, 4, 5, 10, 20) if PHYSICS_HZ % k == 0]
             raise ValueError(f"control_hz must divide the physics rate {PHYSICS_HZ} Hz, e.g. {valid}; got {control_hz}")
+        c0 = params.controller  # warn (StabilityWarning) for gains outside the benchmarked stable region
+        stability.warn_if_unstable(c0.stiffness, c0.damping_ratio, c0.inertia_scale, control_hz)
         self.scene = scene
         self.fingers = validate_fingers(fingers)
         self.params = params
@@ -279,6 +281,8 @@ class Hand:
             if np.any(xi <= 0):
                 raise ValueError(f"damping_ratio must be > 0, got {xi}")
             self._xi_cmd = xi
+        if stiffness is not None or damping_ratio is not None:
+            stability.warn_if_unstable(self._K_cmd, self._xi_cmd, self.params.controller.inertia_scale, self.control_hz)
         self._xd_cmd = xd
         self._mode = _kernel.MODE_IMPEDANCE
 

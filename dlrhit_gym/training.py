@@ -83,8 +83,10 @@ def train(
     eval_episodes: int | None = None,
     progress_bar: bool = True,
     command: str | None = None,
+    algo_kwargs: dict | None = None,
 ) -> Path:
-    """Train ``algo`` on ``task`` with the shipped hyperparameters; returns the output directory."""
+    """Train ``algo`` on ``task`` with the shipped hyperparameters (``algo_kwargs`` overrides some);
+    returns the output directory."""
     from stable_baselines3 import HerReplayBuffer
     from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback, EvalCallback
 
@@ -102,7 +104,7 @@ def train(
     (out / "command.txt").write_text((command or shlex.join(["dlrhit-gym", *sys.argv[1:]])) + "\n")
     env = make_vec_env(task, n_envs, seed, kwargs, subprocess=True)
     eval_env = make_vec_env(task, 1, seed + 10_000, kwargs)
-    hyper = dict(cfg.get(algo, {}))
+    hyper = {**cfg.get(algo, {}), **(algo_kwargs or {})}
     if algo == "sac" and "her" in cfg:
         hyper["replay_buffer_class"] = HerReplayBuffer
         hyper["replay_buffer_kwargs"] = dict(cfg["her"])
@@ -209,7 +211,7 @@ def evaluate(
     if scripted:
         from .envs.scripted import scripted_policy
 
-        act = scripted_policy(env.unwrapped)
+        act = scripted_policy(env)
     else:
         path = baseline_path(task) if baseline else Path(policy)
         if not path.exists():
@@ -218,11 +220,11 @@ def evaluate(
         from stable_baselines3.common.save_util import load_from_zip_file
 
         data, _, _ = load_from_zip_file(path, device="cpu")
-        module = data["policy_class"].__module__  # e.g. stable_baselines3.sac.policies
-        algo = next((a for a in ALGOS if f".{a}." in module), None)
+        # the saved hyperparameters tell the algorithm: SAC has an entropy target, PPO a clip range
+        algo = "sac" if "target_entropy" in data else "ppo" if "clip_range" in data else None
         if algo is None:
-            raise ValueError(f"policy {path} is not a SAC or PPO model ({module})")
-        model: BaseAlgorithm = _algo_class(algo).load(path, device="cpu")
+            raise ValueError(f"policy {path} is not a SAC or PPO model")
+        model: BaseAlgorithm = _algo_class(algo).load(path, env=env, device="cpu")  # HER's buffer needs the env
 
         def act(obs):
             return model.predict(obs, deterministic=True)[0]

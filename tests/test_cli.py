@@ -30,7 +30,9 @@ def test_reproduce_meets_the_papers_results(reproduced):
     assert 0 < wall["steady_force_n"] <= wall["commanded_force_n"] * 1.05
     assert max(s["fig4_static_error_mm"]["friction_compensation_ekf"]) < 0.2
     # compensation helps: without it the worst axis is clearly worse
-    assert max(s["fig4_static_error_mm"]["no_compensation"]) > max(s["fig4_static_error_mm"]["friction_compensation_ekf"])
+    assert max(s["fig4_static_error_mm"]["no_compensation"]) > max(
+        s["fig4_static_error_mm"]["friction_compensation_ekf"]
+    )
     assert s["observer"]["rmse_ekf"] < 0.5 * s["observer"]["rmse_fd"]
 
 

@@ -83,6 +83,7 @@ from gymnasium import spaces
 from ..hand import Hand, SimulationUnstable
 from ..kinematics import L_INV, joint_compliance
 from ..params import COUPLING, DISTAL_MAP, HandParams
+from ..stability import StabilityWarning
 from ._sensing import force_estimates
 
 CONTROLS = ("impedance", "joint_position", "motor_torque")
@@ -678,7 +679,9 @@ class DLRHitEnv(gym.Env):
             self._K = self.stiffness_from_action(a[:, 3:6])
             if self.impedance_mode == "variable":
                 self._xi = self.damping_from_action(a[:, 6:9])
-            h.set_target(self._x_d, stiffness=self._K, damping_ratio=self._xi)
+            with warnings.catch_warnings():  # a policy explores the whole gain box (stability.check_gain_ranges)
+                warnings.simplefilter("ignore", StabilityWarning)
+                h.set_target(self._x_d, stiffness=self._K, damping_ratio=self._xi)
         elif self.control == "joint_position":
             if self.target_mode == "delta":
                 q = self._q_cmd + a * self.max_joint_step
