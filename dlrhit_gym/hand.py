@@ -21,6 +21,7 @@ import mujoco
 import numpy as np
 
 from . import _kernel, stability
+from .force_estimate import force_estimates
 from .friction import FrictionParams
 from .kinematics import L_INV, FingerChains, joint_compliance
 from .mjcf import SCENES, TIMESTEP
@@ -484,14 +485,32 @@ class Hand:
         """The controller's fingertip x(q̄(θ)) (n,3) from the encoders at the last tick [m]."""
         return self._x_theta.copy()
 
-    def estimated_tip_force(self) -> np.ndarray:
-        """Contact force on each fingertip (n,3) [N] estimated from sensors alone (quasi-static):
-        the links balance ``Lᵀ τ_s + J_qᵀ F = g``, so ``F = J_θ(q̄)⁻ᵀ (ḡ(θ) − τ_s)``."""
-        out = np.empty((self.n, 3))
-        tau_s = self.joint_torques()
-        for f in range(self.n):
-            q4 = DISTAL_MAP @ self._qbar[f]
-            J_theta = self.chains.tip_jacobian(f, q4) @ DISTAL_MAP @ L_INV
-            g_bar = L_INV.T @ (DISTAL_MAP.T @ self.chains.holding_torque(f, q4))
-            out[f] = np.linalg.lstsq(J_theta.T, g_bar - tau_s[f], rcond=1e-6)[0]
-        return out
+    def estimated_tip_force(self, normals=None) -> np.ndarray:
+        """Contact force on each fingertip (n,3) [N] estimated from sensors alone (quasi-static): the links
+        balance ``Lᵀ τ_s + J_qᵀ F = g``, so ``F = J_θ(q̄)⁻ᵀ (ḡ(θ) − τ_s)`` (see :mod:`dlrhit_gym.force_estimate`).
+
+        ``normals`` (n,3): for a finger with a non-zero row the force is taken to act where a surface of
+        that unit normal touches the fingertip capsule, instead of at the pad point (under friction the
+        moment arm matters).
+        """
+        ch, g = self.chains, self.params.geometry
+        nrm = np.zeros((self.n, 3)) if normals is None else _as_float_array(normals, "normals", (self.n, 3))
+        return force_estimates(
+            self.encoder_positions(),
+            self.joint_torques(),
+            nrm,
+            g.distal_length,
+            g.tip_radius,
+            ch.base_pos,
+            ch.base_rot,
+            ch.off,
+            ch.axes,
+            ch.com,
+            ch.mass,
+            ch.inertia,
+            ch.tip,
+            ch.gravity,
+            self._compliance,
+            L_INV,
+            np.empty((self.n, 3)),
+        )

@@ -132,6 +132,21 @@ def test_motor_torque_control_drives_the_motors():
 
 
 # ---------------------------------------------------------------- sensing
+def _reference_force_estimate(hand):
+    """The quasi-static estimate written out in numpy: F = J_θ(q̄)⁻ᵀ (ḡ(θ) − τ_s), q̄ iterated to convergence."""
+    from dlrhit_gym.kinematics import L_INV
+    from dlrhit_gym.params import DISTAL_MAP
+
+    out = []
+    for f in range(hand.n):
+        qbar = hand.chains.equilibrium(f, hand.encoder_positions()[f], hand.params.drive.stiffness)
+        q4 = DISTAL_MAP @ qbar
+        J_theta = hand.chains.tip_jacobian(f, q4) @ DISTAL_MAP @ L_INV
+        g_bar = L_INV.T @ (DISTAL_MAP.T @ hand.chains.holding_torque(f, q4))
+        out.append(np.linalg.solve(J_theta.T, g_bar - hand.joint_torques()[f]))
+    return np.array(out)
+
+
 def test_batched_force_estimate_matches_the_hands_estimate_and_contact_forces_match():
     env = make("DLRHit/HandGrasp-v0")
     u = env.unwrapped
@@ -143,7 +158,8 @@ def test_batched_force_estimate_matches_the_hands_estimate_and_contact_forces_ma
     assert u.data.ncon >= 2
     np.testing.assert_allclose(u.true_tip_forces(), u.hand.tip_force(), atol=1e-9)
     est = u.force_estimates()
-    np.testing.assert_allclose(est, u.hand.estimated_tip_force(), atol=0.02)  # q̄ iterated vs warm-started
+    # the compiled estimate solves by damped least squares (λ = 1e-6 tr JJᵀ): relative change ≲ 1e-6 cond(J)²
+    np.testing.assert_allclose(est, _reference_force_estimate(u.hand), rtol=1e-3, atol=1e-4)
     for f in u.fingers:
         np.testing.assert_allclose(obs[u.observation_layout[f"{f}/tip_force"]], est[u.fingers.index(f)])
 

@@ -84,7 +84,6 @@ from ..hand import Hand, SimulationUnstable
 from ..kinematics import L_INV, joint_compliance
 from ..params import COUPLING, DISTAL_MAP, HandParams
 from ..stability import StabilityWarning
-from ._sensing import force_estimates
 
 CONTROLS = ("impedance", "joint_position", "motor_torque")
 IMPEDANCE_MODES = ("fixed", "variable_kp", "variable")
@@ -326,7 +325,6 @@ class DLRHitEnv(gym.Env):
         self.q_lo, self.q_hi = joint_limits(params)
         self.torque_limit = np.asarray(params.drive.torque_limit, float)
         self._compliance = np.array([joint_compliance(params.drive.stiffness)] * self.hand.n)
-        self._no_normals = np.zeros((self.hand.n, 3))
         self._tip_length = params.geometry.distal_length
         self._tip_radius = params.geometry.tip_radius
         self._setup()  # may adjust the task's nominal model (e.g. contact friction) before the snapshot
@@ -437,32 +435,9 @@ class DLRHitEnv(gym.Env):
         return np.array([self.hand.chains.tip_position(f, DISTAL_MAP @ q[f]) for f in range(self.n)])
 
     def force_estimates(self, normals=None) -> np.ndarray:
-        """Contact forces (n,3) [N] on the fingertips estimated from the sensors alone (quasi-static, as
-        :meth:`Hand.estimated_tip_force`), batched and compiled.  ``normals`` (n,3): for each finger with a
-        non-zero row, the force is taken to act where a surface of that unit normal touches the fingertip
-        capsule (its point lowest along the normal) instead of at the pad point — under friction the
-        moment arm matters."""
-        h, ch = self.hand, self.hand.chains
-        nrm = self._no_normals if normals is None else np.ascontiguousarray(normals, dtype=float)
-        return force_estimates(
-            h.encoder_positions(),
-            h.joint_torques(),
-            nrm,
-            self._tip_length,
-            self._tip_radius,
-            ch.base_pos,
-            ch.base_rot,
-            ch.off,
-            ch.axes,
-            ch.com,
-            ch.mass,
-            ch.inertia,
-            ch.tip,
-            ch.gravity,
-            self._compliance,
-            L_INV,
-            np.empty((self.n, 3)),
-        )
+        """Contact forces (n,3) [N] on the fingertips estimated from the sensors alone
+        (:meth:`Hand.estimated_tip_force`, with its ``normals``)."""
+        return self.hand.estimated_tip_force(normals)
 
     def surface_force_estimate(self, f: int, normal) -> np.ndarray:
         """Sensed contact force (3,) [N] on finger ``f`` touching a surface of unit ``normal`` (see

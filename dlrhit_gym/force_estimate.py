@@ -1,8 +1,9 @@
-"""Sensor-side fingertip force estimates for the observations, compiled and batched over fingers.
+"""Sensor-side fingertip force estimate behind :meth:`dlrhit_gym.Hand.estimated_tip_force`, compiled and
+batched over fingers.
 
-The same quasi-static estimate as :meth:`dlrhit_gym.Hand.estimated_tip_force` — the links balance
-``Lᵀ τ_s + J_qᵀ F = g``, hence ``J_θ(q̄)ᵀ F = ḡ(θ) − τ_s`` with q̄(θ) the gravity equilibrium of the
-encoder readings — for all fingers in one call (an env step must stay cheap beside the 5 kHz loop), and
+Quasi-static: the links balance ``Lᵀ τ_s + J_qᵀ F = g``, hence ``J_θ(q̄)ᵀ F = ḡ(θ) − τ_s`` with q̄(θ) the
+gravity equilibrium of the encoder readings — for all fingers in one call (an env step must stay cheap
+beside the 5 kHz loop), and
 optionally with the Jacobian at the point where a surface of known normal touches the fingertip capsule
 instead of at the pad point (under friction the moment arm matters).  Only sensor readings (encoders,
 torque sensors) and the robot's own model go in.
@@ -13,7 +14,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from ..kinematics import finger_fk, fold_distal, gravity_equilibrium_step, link_dynamics, point_jacobian
+from .kinematics import finger_fk, fold_distal, gravity_equilibrium_step, link_dynamics, point_jacobian
 
 _ITERATIONS = 3  # fixed-point steps of q̄(θ) from q = L⁻¹θ; each contracts the error by about 1e-3
 
