@@ -23,6 +23,7 @@ import numpy as np
 import tomllib
 
 TASKS = ("FingerReach", "FingerPress", "FingerSlide", "HandReach", "HandGrasp")
+NORMALIZATION_FILE = "vecnormalize.pkl"  # observation statistics saved beside model.zip when normalising
 ALGOS = ("sac", "ppo")
 
 
@@ -104,6 +105,11 @@ def train(
     (out / "command.txt").write_text((command or shlex.join(["dlrhit-gym", *sys.argv[1:]])) + "\n")
     env = make_vec_env(task, n_envs, seed, kwargs, subprocess=True)
     eval_env = make_vec_env(task, 1, seed + 10_000, kwargs)
+    if run.get("normalize_observations", False):  # running mean/std of the observations (SB3 VecNormalize)
+        from stable_baselines3.common.vec_env import VecNormalize
+
+        env = VecNormalize(env, norm_obs=True, norm_reward=False)
+        eval_env = VecNormalize(eval_env, norm_obs=True, norm_reward=False, training=False)  # synced by EvalCallback
     hyper = {**cfg.get(algo, {}), **(algo_kwargs or {})}
     if algo == "sac" and "her" in cfg:
         hyper["replay_buffer_class"] = HerReplayBuffer
@@ -131,10 +137,23 @@ def train(
     model.learn(total_timesteps=steps, callback=callbacks, progress_bar=progress_bar, tb_log_name=algo)
     wall = time.perf_counter() - t0
     model.save(out / "model.zip")
+    if hasattr(env, "obs_rms"):
+        env.save(str(out / NORMALIZATION_FILE))
     env.close()
     eval_env.close()
     write_learning_curve(out, title=f"{algo.upper()} on {env_id(task)} (seed {seed})", wall_time_s=wall)
     return out
+
+
+def _load_normalization(path: Path, env: gym.Env):
+    """The observation normalisation a policy was trained with (identity if it was trained without)."""
+    if not path.exists():
+        return lambda obs: obs
+    from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
+
+    vn = VecNormalize.load(str(path), DummyVecEnv([lambda: env]))
+    vn.training = False
+    return vn.normalize_obs
 
 
 def write_learning_curve(out: Path, title: str, wall_time_s: float | None = None) -> None:
@@ -226,8 +245,10 @@ def evaluate(
             raise ValueError(f"policy {path} is not a SAC or PPO model")
         model: BaseAlgorithm = _algo_class(algo).load(path, env=env, device="cpu")  # HER's buffer needs the env
 
+        norm = _load_normalization(path.parent / NORMALIZATION_FILE, env)
+
         def act(obs):
-            return model.predict(obs, deterministic=True)[0]
+            return model.predict(norm(obs), deterministic=True)[0]
 
     returns, successes, metrics, frames = [], [], [], []
     for ep in range(episodes):
