@@ -1,5 +1,11 @@
 """dlrhit-gym: the elastic-joint DLR/HIT Hand II in MuJoCo with the paper's Cartesian impedance controller."""
 
+import os
+import sys
+
+if sys.platform.startswith("linux") and not os.environ.get("DISPLAY") and "MUJOCO_GL" not in os.environ:
+    os.environ["MUJOCO_GL"] = "egl"  # headless: offscreen rendering without a display (before mujoco loads)
+
 from . import envs  # noqa: F401  (registers the Gymnasium tasks)
 from .friction import FrictionParams
 from .hand import Hand
