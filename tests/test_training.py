@@ -61,11 +61,12 @@ def _shipped():
 
 @pytest.mark.parametrize("task", _shipped())
 def test_shipped_baseline_reproduces_its_recorded_success_rate(task):
-    """Re-evaluating the shipped policy on fresh seeds agrees with its recorded 50-episode success rate
-    within three binomial standard deviations of the smaller sample."""
+    """`evaluate --baseline` on the first 20 of the recorded episodes (same seeds) agrees with the recorded
+    success rate within three binomial standard deviations of 20 episodes out of n₀: the shipped model, its
+    observation statistics and the env reproduce what was recorded."""
     recorded = json.loads((resources.files("dlrhit_gym.agents") / task / "evaluation.json").read_text())
-    n = 10
-    res = evaluate(task, baseline=True, episodes=n, seed=500)
+    n, n0 = 20, recorded["episodes"]
+    res = evaluate(task, baseline=True, episodes=n, seed=0)
     p = recorded["success_rate"]
-    sigma = np.sqrt(max(p * (1 - p), 0.05) / n)
+    sigma = np.sqrt(max(p * (1 - p), 0.05) * (1 / n - 1 / n0))  # a subsample of the recorded episodes
     assert abs(res["success_rate"] - p) <= 3 * sigma
