@@ -13,13 +13,13 @@ from .linalg3 import inv3, matmul
 
 
 @njit(cache=True)
-def symmetric_eig3(a, w, V):
+def symmetric_eig3(a, w, V, t0):
     """Eigen-decomposition of a symmetric 3×3 ``a`` by cyclic Jacobi rotations: ``a = V diag(w) Vᵀ``.
 
     ``V`` holds an initial guess of the eigenvectors on entry (the identity, or last tick's result: the
-    matrix changes little between ticks, so one sweep usually suffices); ``a`` is overwritten.
+    matrix changes little between ticks, so one sweep usually suffices); ``a`` is overwritten; ``t0`` is a
+    (3,3) scratch array.
     """
-    t0 = np.empty((3, 3))
     for i in range(3):  # a ← Vᵀ a V
         for j in range(3):
             t0[i, j] = a[i, 0] * V[0, j] + a[i, 1] * V[1, j] + a[i, 2] * V[2, j]
@@ -94,7 +94,7 @@ def double_diagonalization(Lam, Kx, xi, D, work, W):
             acc = T[i, 0] * Ci[j, 0] + T[i, 1] * Ci[j, 1] + T[i, 2] * Ci[j, 2]
             A[i, j] = acc
             A[j, i] = acc
-    symmetric_eig3(A, w, W)
+    symmetric_eig3(A, w, W, work[4])
     matmul(C, W, CW)
     for k in range(3):
         w[k] = 2.0 * np.sqrt(max(w[k], 0.0))

@@ -203,6 +203,20 @@ class FingerChains:
         arrays = {k: np.ascontiguousarray(np.array(v, dtype=float)) for k, v in out.items()}
         return cls(gravity=np.array(model.opt.gravity, dtype=float), **arrays)
 
+    def compiled_args(self) -> tuple[np.ndarray, ...]:
+        """The constants in the order the compiled kernels take them (base_pos … gravity)."""
+        return (
+            self.base_pos,
+            self.base_rot,
+            self.off,
+            self.axes,
+            self.com,
+            self.mass,
+            self.inertia,
+            self.tip,
+            self.gravity,
+        )
+
     # Python-side conveniences (tests, resets, experiments); the 5 kHz loop calls the njit functions.
     def forward(self, f: int, q4: np.ndarray):
         """(R, P, A, C, x) of finger ``f`` at link joints ``q4``."""

@@ -54,7 +54,7 @@ def test_jacobi_eigensolver():
     for _ in range(50):
         A = _random_spd(rng, 1.0) - 1.5 * np.eye(3)  # also indefinite
         w, V = np.empty(3), np.linalg.qr(rng.normal(size=(3, 3)))[0]  # any orthonormal start
-        symmetric_eig3(A.copy(), w, V)
+        symmetric_eig3(A.copy(), w, V, np.empty((3, 3)))
         np.testing.assert_allclose(V @ np.diag(w) @ V.T, A, atol=1e-12)
         np.testing.assert_allclose(np.sort(w), np.linalg.eigvalsh(A), atol=1e-12)
 
