@@ -37,7 +37,8 @@ mj_step = types.ExternalFunction("mj_step", types.void(types.int64, types.int64)
 
 MODE_IMPEDANCE, MODE_JOINT_POSITION, MODE_MOTOR_TORQUE = 0, 1, 2
 STATUS_OK, STATUS_UNSTABLE = 0, 1
-VELOCITY_LIMIT = 1e3  # rad/s: beyond this on any hand joint the simulation is declared unstable
+VELOCITY_LIMIT = 1e3  # rad/s or m/s: beyond this on any dof the simulation is declared unstable (a free
+# object falls at most g · 3.6 s ≈ 35 m/s in the longest episode; a hand joint never legitimately nears it)
 
 
 @njit(cache=True)
@@ -55,7 +56,6 @@ def run_ticks(
     xipos,
     motor_qpos,
     link_qpos,
-    link_dof,
     motor_dof,
     actuator,
     tip_site,
@@ -268,17 +268,12 @@ def run_ticks(
             n_log += 1
         for _ in range(n_sub):
             mj_step(mp, dp)
-        # --- instability: non-finite or runaway velocities end the run
+        # --- instability: a non-finite or runaway velocity on any dof (hand or free object) ends the run
         bad = False
-        for f in range(n):
-            for k in range(4):
-                v = qvel[link_dof[f, k]]
-                if not np.isfinite(v) or abs(v) > VELOCITY_LIMIT:
-                    bad = True
-            for k in range(3):
-                v = qvel[motor_dof[f, k]]
-                if not np.isfinite(v) or abs(v) > VELOCITY_LIMIT:
-                    bad = True
+        for i in range(qvel.shape[0]):
+            v = qvel[i]
+            if not np.isfinite(v) or abs(v) > VELOCITY_LIMIT:
+                bad = True
         if bad:
             return STATUS_UNSTABLE, t + 1
     return STATUS_OK, n_ticks

@@ -272,9 +272,7 @@ def identify(
         gram = a_s.T @ a_s
         gram[0, 0] -= kin_noise / scale[0] ** 2
         if np.linalg.eigvalsh(gram)[0] <= 1e-3 * np.trace(gram):
-            raise ValueError(
-                "window: too short for this velocity_noise_var (the energy column is mostly noise)"
-            )
+            raise ValueError("window: too short for this velocity_noise_var (the energy column is mostly noise)")
         sol, _, rank, _ = np.linalg.lstsq(gram, a_s.T @ rhs, rcond=None)
     if rank < 3:
         raise ValueError("velocity: regressor is rank deficient; the record does not identify B, β and α")

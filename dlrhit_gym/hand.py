@@ -346,7 +346,6 @@ class Hand:
             d.xipos,
             ix.motor_qpos,
             ix.link_qpos,
-            ix.link_dof,
             ix.motor_dof,
             ix.actuator,
             ix.tip_site,
@@ -400,7 +399,7 @@ class Hand:
         )
         mujoco.mj_forward(m, d)
         if status != _kernel.STATUS_OK:
-            self.unstable_reason = f"joint velocity above {_kernel.VELOCITY_LIMIT:g} rad/s or not finite"
+            self.unstable_reason = f"a velocity above {_kernel.VELOCITY_LIMIT:g} rad/s (m/s) or not finite"
         elif self._warning_count() != self._warnings:
             self.unstable_reason = "MuJoCo reported bad qpos/qvel/qacc and reset the state"
         if self.unstable_reason is not None:

@@ -201,6 +201,8 @@ def _episode_metrics(infos: list[dict]) -> dict[str, float]:
             continue
         if isinstance(v, (bool, int, float, np.floating, np.integer, np.bool_)):
             out[k] = float(v)
+    if "force_error" in out:  # signed per episode; its mean over episodes can cancel
+        out["abs_force_error"] = abs(out["force_error"])
     return out
 
 

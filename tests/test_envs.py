@@ -18,6 +18,7 @@ from stable_baselines3.common.env_checker import check_env as sb3_check_env
 
 import dlrhit_gym.envs  # noqa: F401  (registers the ids)
 from dlrhit_gym import HandParams
+from dlrhit_gym._kernel import VELOCITY_LIMIT
 from dlrhit_gym.envs import CONTROLS, ENV_IDS, IMPEDANCE_MODES, TARGET_MODES
 
 TASKS = list(ENV_IDS)
@@ -313,3 +314,20 @@ def test_unstable_simulation_truncates_with_finite_observations():
     # stepping on without reset keeps answering (truncated) instead of crashing
     _, _, _, trunc2, info2 = env.unwrapped.step(np.zeros(env.action_space.shape))
     assert trunc2 and "sim_unstable" in info2
+
+
+def test_runaway_object_truncates_the_episode():
+    """A free object that diverges (a velocity no falling or flicked object reaches) ends the episode like
+    a diverging hand; a dropped object's displacement penalty is bounded."""
+    env = gym.make("DLRHit/HandGrasp-v0")
+    u = env.unwrapped
+    env.reset(seed=0)
+    u.data.qvel[u._dadr + 2] = -2.0 * VELOCITY_LIMIT  # the object's vertical velocity [m/s]
+    obs, reward, term, trunc, info = env.step(np.zeros(env.action_space.shape))
+    assert trunc and not term and "velocity" in info["sim_unstable"]
+    assert np.all(np.isfinite(obs)) and np.isfinite(reward)
+
+    env.reset(seed=0)
+    u.data.qpos[u._qadr + 2] -= 50.0  # fallen far below the table
+    _, reward, _, trunc, _ = env.step(np.zeros(env.action_space.shape))
+    assert not trunc and reward >= -10.0 * u.lost_distance - 1e-9 - max(0.0, u._step_peak - u.force_limit)

@@ -245,6 +245,36 @@ def test_press_wall_varies_as_documented():
     assert np.all(np.abs(np.array(gaps) - 0.011) <= 0.004 + 1e-12)
 
 
+def test_slide_reward_pays_for_the_goal_only_once_the_stroke_is_wiped():
+    """Flying over the table to the goal and pressing there must not pay: the distance term is
+    max(d_goal, 0.8 L − wiped) and the wiped distance grows only in the force band; the scripted wipe, which
+    presses while it slides, ends with a small penalty."""
+    env = make("DLRHit/FingerSlide-v0", impedance_mode="variable", target_mode="absolute")
+    u = env.unwrapped
+    env.reset(seed=2)
+    for _ in range(40):  # 1.6 s: x_d 25 mm above the table over the goal
+        *_, info = env.step(u.target_to_action((u.goal + [0.0, 0.0, 0.025])[None]).ravel().tolist() + [0.0] * 6)
+    assert info["goal_distance"] < 0.005 and info["wiped_distance"] == 0.0 and info["normal_force"] == 0.0
+    z = u.goal[2] + 0.025
+    for _ in range(40):  # lower x_d at the goal until the fingertip presses F* = 2 N: on target, never wiped
+        z -= 0.002 * (u.target_force - info["normal_force"])
+        x_d = np.array([[u.goal[0], u.goal[1], z]])
+        *_, reward, _, _, info = env.step(u.target_to_action(x_d).ravel().tolist() + [0.0] * 6)
+    assert abs(info["normal_force"] - u.target_force) < u.force_tolerance and info["goal_distance"] < 0.005
+    assert info["wiped_fraction"] < 0.3
+    # a reward of the goal distance and the force error alone would be ≈ 0 here
+    assert reward <= -100.0 * (0.8 - info["wiped_fraction"]) * info["stroke_length"] + 1e-9
+
+    env = make("DLRHit/FingerSlide-v0", impedance_mode="variable")
+    policy = POLICIES["DLRHit/FingerSlide-v0"](env)
+    obs, _ = env.reset(seed=2)
+    for _ in range(100):
+        obs, reward, _, _, info = env.step(policy(obs))
+    assert info["is_success"]
+    # goal within 5 mm, force within 0.3 N: the penalty of a finished wipe
+    assert reward >= -100.0 * env.unwrapped.goal_tolerance - 2.0 * env.unwrapped.force_tolerance
+
+
 def test_slide_stroke_fits_the_workspace():
     env = make("DLRHit/FingerSlide-v0")
     u = env.unwrapped

@@ -121,9 +121,7 @@ def test_simulated_motor_obeys_its_ode_and_sticks(record: dict[str, np.ndarray])
 
 
 @pytest.mark.parametrize("kwargs", [{}, {"window": 1}, {"window": 1000}, {"weighting": "hann"}], ids=str)
-def test_identify_recovers_parameters_from_exact_velocity(
-    record: dict[str, np.ndarray], kwargs: dict
-) -> None:
+def test_identify_recovers_parameters_from_exact_velocity(record: dict[str, np.ndarray], kwargs: dict) -> None:
     # measured: |error| < 2e-5 for all three (only trapezoid discretisation error remains)
     p = identify(record["velocity"], record["torque"], DT, **kwargs)
     assert np.all(np.abs(rel_errors(p)) < 5e-3), rel_errors(p)

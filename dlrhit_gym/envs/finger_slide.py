@@ -27,14 +27,18 @@ class FingerSlideEnv(DLRHitEnv):
                               ``surface_normal`` (3) + ``normal_force_estimate`` (1, N, sensed)
     privileged extras         true fingertip position and force (3 + 3), ``surface_point`` (3),
                               ``normal_force`` (1, N, true)
-    reward                    −100 · d_goal − 2 · |F_n − F*| (d_goal: in-plane distance of the TRUE
-                              fingertip to the goal [m]; F_n TRUE normal force of the last 250 Hz sample)
+    reward                    −100 · max(d_goal, d_unwiped) − 2 · mean |F_n − F*| per step: d_goal the
+                              in-plane distance of the TRUE fingertip to the goal [m], d_unwiped =
+                              max(0, 0.8 L − wiped distance) the part of the required stroke not yet
+                              wiped in the force band (reaching the goal pays only once it was wiped
+                              there), the force error averaged over the step's 250 Hz samples (TRUE F_n)
     success (``is_success``)  d_goal < 5 mm and |F_n − F*| < 0.3 N now, and since the first in-band sample
                               ≥ 90 % of the 250 Hz force samples within ±0.3 N, and ≥ 80 % of L travelled
                               (in-plane) between in-band samples — i.e. the stroke was wiped, not flown
     episode                   4 s = 100 steps at 25 Hz; never terminates early
     info metrics              ``goal_distance`` (m), ``normal_force``, ``force_error`` (N), ``band_fraction``,
-                              ``wiped_distance`` (m), ``stroke_length`` (m), ``target_force``
+                              ``wiped_distance`` (m), ``wiped_fraction`` (of L), ``stroke_length`` (m),
+                              ``target_force``
     ========================  =============================================================================
     """
 
@@ -119,14 +123,19 @@ class FingerSlideEnv(DLRHitEnv):
         self.goal, self.start, self.length = goal, start, length
         self.target_force = self.target_force_value
         self._normal_force = 0.0
+        self._step_force_error = []
         self._in_band = self._samples = 0
         self._started = False
         self._wiped = 0.0
         self._last_band_xy = None
 
+    def _before_step(self):
+        self._step_force_error = []
+
     def _on_chunk(self, forces):
         fn = float(forces[0, 2])
         self._normal_force = fn
+        self._step_force_error.append(abs(fn - self.target_force))
         band = abs(fn - self.target_force) < self.force_tolerance
         xy = self.data.site_xpos[self.hand.index.tip_site[0], :2]
         if band:
@@ -169,10 +178,13 @@ class FingerSlideEnv(DLRHitEnv):
             "force_error": fn - fs,
             "band_fraction": frac,
             "wiped_distance": self._wiped,
+            "wiped_fraction": self._wiped / self.length,
             "stroke_length": self.length,
             "target_force": fs,
         }
-        return float(-100.0 * d - 2.0 * abs(fn - fs)), False, info
+        unwiped = max(0.0, self.wiped_fraction_required * self.length - self._wiped)
+        force_error = np.mean(self._step_force_error) if self._step_force_error else abs(fn - fs)
+        return float(-100.0 * max(d, unwiped) - 2.0 * force_error), False, info
 
 
 def park_objects(env: DLRHitEnv, bodies, keep: int | None = None) -> None:

@@ -38,8 +38,8 @@ class HandGraspEnv(DLRHitEnv):
     privileged extras         true fingertip positions and forces (5 × (3 + 3)), ``object_position`` (3),
                               ``object_quat`` (4), ``object_velocity`` (6, linear then angular),
                               ``support_height`` (1, m)
-    reward                    held + touching − 10 · ‖p_obj − p_start‖ − max(0, F_peak − 6 N) per step:
-                              touching = 1 while ≥ 2 fingers touch the object, held = 1 while it is held
+    reward                    held + touching − 10 · min(‖p_obj − p_start‖, 0.2 m) − max(0, F_peak − 6 N)
+                              per step: touching = 1 while ≥ 2 fingers touch the object, held = 1 while it is held
                               after the drop, F_peak the step's largest fingertip contact force (TRUE)
     success (``is_success``)  the support has dropped and the object was held at every step of the last
                               1 s (≥ 2 fingers touch it, nothing but the hand touches it, its centre at
@@ -67,6 +67,7 @@ class HandGraspEnv(DLRHitEnv):
     hold_seconds = 1.0
     force_limit = 6.0  # N
     max_fall = 0.02  # m
+    lost_distance = 0.2  # m: the displacement penalty saturates here (a dropped object falls without a floor)
     grasp_height = 0.115  # m, world z: the fingertips reach it with the distal links vertical
     grip_below_top = 0.012  # m: cylinders and boxes are pinched this far below their top — a wall higher
     # up would meet the medial links first (9 mm radius against the fingertips' 7 mm)
@@ -220,7 +221,7 @@ class HandGraspEnv(DLRHitEnv):
         reward = (
             float(held and after_drop)
             + float(n_fingers >= 2)
-            - 10.0 * float(np.linalg.norm(pos - self.object_start))
+            - 10.0 * min(float(np.linalg.norm(pos - self.object_start)), self.lost_distance)
             - max(0.0, self._step_peak - self.force_limit)
         )
         info = {
