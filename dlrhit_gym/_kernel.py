@@ -269,11 +269,7 @@ def run_ticks(
         for _ in range(n_sub):
             mj_step(mp, dp)
         # --- instability: a non-finite or runaway velocity on any dof (hand or free object) ends the run
-        bad = False
-        for i in range(qvel.shape[0]):
-            v = qvel[i]
+        for v in qvel:
             if not np.isfinite(v) or abs(v) > VELOCITY_LIMIT:
-                bad = True
-        if bad:
-            return STATUS_UNSTABLE, t + 1
+                return STATUS_UNSTABLE, t + 1
     return STATUS_OK, n_ticks
