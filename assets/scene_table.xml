@@ -16,20 +16,23 @@
     <camera name="task_view" pos="0.12 -0.32 0.16" xyaxes="1 0 0 0 0.25 1" mode="fixed"/>
     <body name="surface" mocap="true" pos="0.1 0 0.05">
       <geom name="surface" type="box" size="0.12 0.12 0.01" pos="0 0 -0.01" rgba="0.55 0.45 0.35 1"
-            solref="0.002 1" solimp="0.95 0.99 0.001" friction="0.8 0.005 0.0001"/>
+            priority="1" condim="3" solref="0.011 1" solimp="0.925 0.97 0.001 0.5 2" friction="1 0.005 0.0001"/>
       <site name="surface" size="0.003" rgba="0 0 1 1"/>
     </body>
     <body name="object_sphere" pos="0.1 0 0.075">
       <freejoint name="object_sphere"/>
-      <geom name="object_sphere" type="sphere" size="0.025" mass="0.05" rgba="0.8 0.3 0.3 1"/>
+      <geom name="object_sphere" type="sphere" size="0.025" mass="0.05" rgba="0.8 0.3 0.3 1"
+            priority="2" condim="4" solref="0.004 1" solimp="0.99 0.999 0.001 0.5 2" friction="1 0.005 0.0001"/>
     </body>
     <body name="object_cylinder" pos="0.1 0.08 0.075">
       <freejoint name="object_cylinder"/>
-      <geom name="object_cylinder" type="cylinder" size="0.02 0.025" mass="0.05" rgba="0.3 0.8 0.3 1"/>
+      <geom name="object_cylinder" type="cylinder" size="0.02 0.025" mass="0.05" rgba="0.3 0.8 0.3 1"
+            priority="2" condim="4" solref="0.004 1" solimp="0.99 0.999 0.001 0.5 2" friction="1 0.005 0.0001"/>
     </body>
     <body name="object_box" pos="0.1 -0.08 0.075">
       <freejoint name="object_box"/>
-      <geom name="object_box" type="box" size="0.02 0.02 0.025" mass="0.05" rgba="0.3 0.3 0.8 1"/>
+      <geom name="object_box" type="box" size="0.02 0.02 0.025" mass="0.05" rgba="0.3 0.3 0.8 1"
+            priority="2" condim="4" solref="0.004 1" solimp="0.99 0.999 0.001 0.5 2" friction="1 0.005 0.0001"/>
     </body>
   </worldbody>
 </mujoco>

@@ -937,7 +937,9 @@ def _parser() -> argparse.ArgumentParser:
     ap.add_argument("--limit", type=int, default=None, help=argparse.SUPPRESS)  # first N runs only (tests)
     ap.add_argument("--no-plots", action="store_true", help="CSV and report only")
     ap.add_argument(
-        "--replot", action="store_true", help="no runs: rewrite report and figures from the gains.csv in --out"
+        "--replot",
+        action="store_true",
+        help="no runs: rewrite report and figures from the gains.csv (and meta.json) a sweep wrote into --out",
     )
     ap.add_argument("--no-progress", action="store_true", help="no progress bar")
     return ap
@@ -945,9 +947,21 @@ def _parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     """``dlrhit-gym bench gains``: run the sweep, write CSV, figures and report into ``--out``; returns 0."""
-    args = _parser().parse_args(argv)
+    ap = _parser()
+    args = ap.parse_args(argv)
     if args.replot:
-        rows = read_csv(args.out / "gains.csv")
+        csv_path = args.out / "gains.csv"
+        if not csv_path.is_file():
+            ap.error(
+                f"--replot: no gains.csv in {args.out}: pass --out DIR of a finished sweep, or run the sweep into it "
+                f"first (dlrhit-gym bench gains --quick --out {args.out})"
+            )
+        try:
+            rows = read_csv(csv_path)
+        except (ValueError, KeyError) as e:
+            ap.error(f"--replot: {csv_path} is not a gains.csv of this benchmark ({type(e).__name__}: {e})")
+        if not rows or not set(COLUMNS) <= set(rows[0]):
+            ap.error(f"--replot: {csv_path} has no runs, or not the columns of this benchmark")
         meta_path = args.out / "meta.json"
         meta = json.loads(meta_path.read_text()) if meta_path.exists() else {}
         print(report(args.out, rows, meta, plots=not args.no_plots).split("## One factor")[0])

@@ -44,7 +44,7 @@ def tick_cost(fingers, seconds: float = 2.0, repeats: int = 5) -> dict:
 
 
 def main(argv: list[str] | None = None) -> list[dict]:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(prog="dlrhit-gym bench throughput", description=__doc__.splitlines()[0])
     ap.add_argument("--seconds", type=float, default=2.0, help="simulated seconds per repeat")
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--no-envs", action="store_true", help="skip the env-step timings")

@@ -26,9 +26,11 @@ from .sensors import quantize
 def _load_mujoco_library() -> None:
     """Make MuJoCo's C symbols visible to numba (the bindings ship ``libmujoco.so.*``)."""
     here = os.path.dirname(mujoco.__file__)
-    libs = sorted(f for f in os.listdir(here) if f.startswith("libmujoco") and ".so" in f or f.endswith(".dylib"))
+    libs = [f for f in os.listdir(here) if f.startswith("libmujoco") and (".so" in f or f.endswith(".dylib"))]
     if not libs:
         raise ImportError(f"libmujoco not found beside the mujoco bindings in {here}")
+    # the library of the running bindings first: an upgrade in place can leave an older one beside it
+    libs.sort(key=lambda f: (mujoco.__version__ not in f, f))
     llvm.load_library_permanently(os.path.join(here, libs[0]))
 
 

@@ -5,53 +5,194 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from .training import ALGOS, TASKS, task_name
 
-def _parser() -> argparse.ArgumentParser:
-    ap = argparse.ArgumentParser(prog="dlrhit-gym", description=__doc__)
-    sub = ap.add_subparsers(dest="command", required=True)
+TASK_HELP = f"{', '.join(TASKS)}, or its Gymnasium id DLRHit/<task>-v0 (dlrhit_gym:DLRHit/<task>-v0 too)"
 
-    rp = sub.add_parser("reproduce", help="the paper's experiments on the simulated hand (figures, JSON, table)")
+DESCRIPTION = """\
+The five-finger DLR/HIT Hand II with elastic joints in MuJoCo, under the paper's 5 kHz Cartesian impedance
+controller: reproduce the paper's experiments, identify motor friction, train and evaluate agents on the
+Gymnasium tasks DLRHit/<Task>-v0 (Stable-Baselines3), and run the controller benchmarks."""
+
+EPILOG = f"""\
+examples:
+  dlrhit-gym reproduce --out reproduce                  the paper's experiments: figures, summary.json (~20 s)
+  dlrhit-gym identify --fingers index thumb             friction identification (30) against the true values
+  dlrhit-gym train FingerReach --steps 2000 --out run   a short SAC run (needs: pip install 'dlrhit-gym[rl]')
+  dlrhit-gym train DLRHit/FingerPress-v0 --algo ppo --n-envs 2
+  dlrhit-gym evaluate FingerReach --policy run/model.zip --episodes 20
+  dlrhit-gym evaluate FingerPress --baseline --video press.gif   the shipped policy, first episode filmed
+  dlrhit-gym evaluate HandGrasp --scripted --episodes 5 --json
+  dlrhit-gym bench gains --quick --out out/gains        controller-gain sweep (`dlrhit-gym bench gains --help`)
+
+tasks: {", ".join(TASKS)} (or their ids DLRHit/<task>-v0)
+options of each command: dlrhit-gym COMMAND --help"""
+
+TRAIN_EPILOG = """\
+Writes model.zip, vecnormalize.pkl, best_model.zip, checkpoints/, tb/ (TensorBoard), evaluations.npz,
+learning_curve.csv/.png, summary.json and command.txt into --out, and prints the final evaluation.
+Hyperparameters: agents/configs/<task>.toml (shipped as dlrhit_gym.agents).
+
+examples:
+  dlrhit-gym train FingerReach --steps 2000 --out run
+  dlrhit-gym train FingerPress --algo ppo --steps 20000 --n-envs 2 --eval-every 2000"""
+
+
+def _task(value: str) -> str:
+    """argparse type: a short task name or a Gymnasium id → the short name (unknown names pass through to
+    argparse's choices check, which lists the valid ones)."""
+    try:
+        return task_name(value)
+    except ValueError:
+        return value
+
+
+def _positive(value: str) -> int:
+    n = int(value)
+    if n < 1:
+        raise argparse.ArgumentTypeError(f"must be >= 1, got {n}")
+    return n
+
+
+def _add_task(p: argparse.ArgumentParser) -> None:
+    p.add_argument("task", type=_task, choices=TASKS, metavar="TASK", help=TASK_HELP)
+
+
+def _add_threads(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--threads",
+        type=_positive,
+        default=1,
+        metavar="N",
+        help="torch threads of this process (default: 1; the networks are small, and more threads slow "
+        "training down when the environments need the cores)",
+    )
+
+
+def _parser() -> tuple[argparse.ArgumentParser, dict[str, argparse.ArgumentParser]]:
+    def raw(prog: str) -> argparse.HelpFormatter:
+        return argparse.RawDescriptionHelpFormatter(prog, max_help_position=26)
+
+    ap = argparse.ArgumentParser(prog="dlrhit-gym", description=DESCRIPTION, epilog=EPILOG, formatter_class=raw)
+    sub = ap.add_subparsers(dest="command", required=True, title="commands")
+
+    rp = sub.add_parser(
+        "reproduce",
+        help="the paper's experiments on the simulated hand (figures, JSON, table)",
+        description="Run the paper's experiments (Fig. 3 wall contact, Fig. 4 push-and-release, friction "
+        "identification, observer comparison) on the simulated hand; write figures and summary.json.",
+    )
     rp.add_argument("--out", type=Path, default=Path("reproduce"), help="output directory (default: ./reproduce)")
-    rp.add_argument("--seed", type=int, default=0)
+    rp.add_argument("--seed", type=int, default=0, help="random seed of the sensors' noise (default: 0)")
 
-    ip = sub.add_parser("identify", help="excite each motor, identify friction by least squares (30), compare")
+    ip = sub.add_parser(
+        "identify",
+        help="excite each motor, identify friction by least squares (30), compare",
+        description="Excite each motor of the chosen fingers, identify inertia B, viscous β and Coulomb α "
+        "friction by least squares (30) from encoder differences and torque sensors, and print them "
+        "against the true values.",
+    )
     ip.add_argument("--fingers", nargs="+", default=["index"], help="fingers to identify (default: index)")
-    ip.add_argument("--duration", type=float, default=4.0, help="excitation time per motor [s]")
-    ip.add_argument("--seed", type=int, default=0)
+    ip.add_argument("--duration", type=float, default=4.0, help="excitation time per motor [s] (default: 4)")
+    ip.add_argument("--seed", type=int, default=0, help="random seed of the sensors' noise (default: 0)")
     ip.add_argument("--json", action="store_true", help="print the result as one JSON object on the last line")
 
-    tp = sub.add_parser("train", help="train a baseline agent with Stable-Baselines3")
-    tp.add_argument("task", help="FingerReach, FingerPress, FingerSlide, HandReach or HandGrasp")
-    tp.add_argument("--algo", default="sac", help="sac (default; + HER for HandReach) or ppo")
-    tp.add_argument("--steps", type=int, default=None, help="environment steps (default: the task's config)")
-    tp.add_argument("--seed", type=int, default=0)
-    tp.add_argument("--n-envs", type=int, default=1, help="parallel environments (subprocesses)")
+    tp = sub.add_parser(
+        "train",
+        help="train an agent with Stable-Baselines3 (needs the rl extra)",
+        description="Train SAC (SAC + HER for HandReach) or PPO on a task with the shipped hyperparameters,\n"
+        "with periodic and final evaluations, checkpoints, TensorBoard logs and a learning curve.\n"
+        "Needs the rl extra: pip install 'dlrhit-gym[rl]'.",
+        epilog=TRAIN_EPILOG,
+        formatter_class=raw,
+    )
+    _add_task(tp)
+    tp.add_argument("--algo", default="sac", choices=ALGOS, help="sac (default; + HER for HandReach) or ppo")
+    tp.add_argument(
+        "--steps", type=_positive, default=None, help="environment steps, all envs together (default: the config's)"
+    )
+    tp.add_argument("--seed", type=int, default=0, help="seed of the agent and of the training envs (default: 0)")
+    tp.add_argument("--n-envs", type=_positive, default=1, help="parallel environments (subprocesses; default: 1)")
     tp.add_argument("--out", type=Path, default=None, help="output directory (default: runs/TASK-ALGO-sSEED)")
+    tp.add_argument(
+        "--eval-every",
+        type=_positive,
+        default=None,
+        metavar="STEPS",
+        help="evaluate every STEPS environment steps (default: the config's period, at most a fifth of "
+        "--steps); the run always evaluates at its end too",
+    )
+    tp.add_argument(
+        "--eval-episodes", type=_positive, default=None, metavar="N", help="episodes per evaluation (default: config)"
+    )
+    _add_threads(tp)
+    tp.add_argument("--no-progress", action="store_true", help="no progress bar (e.g. for log files)")
 
-    ep = sub.add_parser("evaluate", help="success rate, return and task metrics of a policy")
-    ep.add_argument("task")
+    ep = sub.add_parser(
+        "evaluate",
+        help="success rate, return and task metrics of a policy",
+        description="Run a policy for --episodes episodes (seeds --seed, --seed + 1, …) and print its success "
+        "rate, mean return and the task's metrics (force error, peak force, motor work, …). "
+        "--policy and --baseline need the rl extra: pip install 'dlrhit-gym[rl]'.",
+    )
+    _add_task(ep)
     who = ep.add_mutually_exclusive_group(required=True)
-    who.add_argument("--policy", type=Path, help="a saved SB3 model (.zip)")
+    who.add_argument(
+        "--policy",
+        type=Path,
+        metavar="PATH",
+        help="a saved SB3 model (.zip) of dlrhit-gym train or rl-zoo3; its vecnormalize.pkl is found beside it",
+    )
     who.add_argument("--baseline", action="store_true", help="the shipped trained policy of TASK")
     who.add_argument("--scripted", action="store_true", help="the hand-written controller of TASK")
-    ep.add_argument("--episodes", type=int, default=50)
-    ep.add_argument("--seed", type=int, default=0)
-    ep.add_argument("--video", type=Path, default=None, help="record the first episode (.gif, or .mp4 with imageio)")
+    ep.add_argument("--episodes", type=_positive, default=50, help="number of episodes (default: 50)")
+    ep.add_argument(
+        "--seed", type=int, default=0, help="seed of the first episode; episode i uses SEED + i (default: 0)"
+    )
+    ep.add_argument(
+        "--video",
+        type=Path,
+        default=None,
+        metavar="FILE",
+        help="record the first episode: FILE.gif, or FILE.mp4 with the video extra (pip install 'dlrhit-gym[video]')",
+    )
     ep.add_argument("--json", action="store_true", help="print the result as one JSON object on the last line")
+    _add_threads(ep)
 
-    bp = sub.add_parser("bench", help="benchmarks: `bench gains ...` (see `dlrhit-gym bench gains --help`)")
-    bp.add_argument("which", choices=("gains", "throughput"), help="which benchmark")
-    bp.add_argument("rest", nargs=argparse.REMAINDER, help="options of that benchmark")
-    return ap
+    bp = sub.add_parser(
+        "bench",
+        help="benchmarks: gains (controller-gain sweep) or throughput (tick and env-step timing)",
+        description="Run a benchmark; everything after its name goes to it.",
+        epilog="benchmarks:\n"
+        "  gains       K_x, ξ, B_θ/B, friction compensation, observer, noise and rate sweep: CSV, figures, report\n"
+        "              (options: `dlrhit-gym bench gains --help`)\n"
+        "  throughput  one 5 kHz tick and one env step of every task against bare mj_step\n"
+        "              (options: `dlrhit-gym bench throughput --help`)\n\n"
+        "examples:\n"
+        "  dlrhit-gym bench gains --quick --out out/gains\n"
+        "  dlrhit-gym bench gains --replot --out out/gains",
+        formatter_class=raw,
+    )
+    bp.add_argument("which", choices=("gains", "throughput"), metavar="BENCHMARK", help="gains or throughput")
+    rest = bp.add_argument("rest", nargs=argparse.REMAINDER, help=argparse.SUPPRESS)  # the benchmark's options
+    rest.required = False  # (Python 3.11 marks it required, and names it in the error of a bare `bench`)
+    return ap, {"reproduce": rp, "identify": ip, "train": tp, "evaluate": ep, "bench": bp}
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = _parser()
+    parser, commands = _parser()
     args = parser.parse_args(argv)
+    sub = commands[args.command]
     try:
         return _run(args)
     except ValueError as e:
-        parser.error(str(e))
+        sub.error(str(e))
+    except ImportError as e:
+        from .training import MissingDependency
+
+        if not isinstance(e, MissingDependency):
+            raise
+        sub.exit(2, f"{sub.prog}: error: {e}\n")
 
 
 def _run(args: argparse.Namespace) -> int:
@@ -64,10 +205,22 @@ def _run(args: argparse.Namespace) -> int:
 
         identify_cli(args.fingers, duration=args.duration, seed=args.seed, as_json=args.json)
     elif args.command == "train":
-        from .training import train
+        from .training import format_training_summary, train, training_summary
 
-        out = train(args.task, args.algo, steps=args.steps, seed=args.seed, n_envs=args.n_envs, out=args.out)
-        print(f"model, learning curve and logs in {out}")
+        out = train(
+            args.task,
+            args.algo,
+            steps=args.steps,
+            seed=args.seed,
+            n_envs=args.n_envs,
+            out=args.out,
+            eval_every=args.eval_every,
+            eval_episodes=args.eval_episodes,
+            progress_bar=not args.no_progress,
+            threads=args.threads,
+            verbose=True,
+        )
+        print(format_training_summary(training_summary(out), out))
     elif args.command == "evaluate":
         from .training import evaluate, print_evaluation
 
@@ -79,6 +232,7 @@ def _run(args: argparse.Namespace) -> int:
             episodes=args.episodes,
             seed=args.seed,
             video=args.video,
+            threads=args.threads,
         )
         print_evaluation(res, as_json=args.json)
     elif args.command == "bench":

@@ -216,6 +216,20 @@ def _table(rows: list[tuple[str, str, str]]) -> str:
     return "\n".join(lines)
 
 
+def markdown_table(header: tuple[str, ...], rows: list[tuple[str, ...]], align: str | None = None) -> str:
+    """An aligned markdown table (pipes between the columns); ``align`` has one ``l`` or ``r`` per column."""
+    align = align or "l" * len(header)
+    widths = [max(len(str(r[i])) for r in (header, *rows)) for i in range(len(header))]
+    columns = list(zip(widths, align, strict=True))
+
+    def line(cells) -> str:
+        padded = (str(c).rjust(w) if a == "r" else str(c).ljust(w) for c, (w, a) in zip(cells, columns, strict=True))
+        return "| " + " | ".join(padded) + " |"
+
+    rule = "|" + "|".join("-" * (w + 1) + (":" if a == "r" else "-") for w, a in columns) + "|"
+    return "\n".join([line(header), rule, *(line(r) for r in rows)])
+
+
 def _plots(out: Path, wall: dict, push: dict, push_off: dict, ident: dict, obs: dict) -> list[str]:
     import matplotlib
 
@@ -324,16 +338,12 @@ def run_identification(fingers=("index",), duration: float = 4.0, seed: int = 0)
 def identify_cli(fingers, duration: float = 4.0, seed: int = 0, as_json: bool = False) -> dict:
     """``dlrhit-gym identify``: print identified against true friction parameters per motor."""
     res = run_identification(tuple(fingers), duration, seed)
-    rows = [("motor", "B [kg·m²] id / true", "β [N·m·s/rad] id / true   α [N·m] id / true")]
-    for name, i, t in zip(res["motors"], res["identified"], res["true"], strict=True):
-        rows.append(
-            (
-                name,
-                f"{i['inertia']:.4g} / {t['inertia']:.4g}",
-                f"{i['viscous']:.4g} / {t['viscous']:.4g}   {i['coulomb']:.4g} / {t['coulomb']:.4g}",
-            )
-        )
-    print(_table(rows))
+    header = ("motor", "B id [kg·m²]", "B true", "β id [N·m·s/rad]", "β true", "α id [N·m]", "α true")
+    rows = [
+        (name, *(f"{x[k]:.4g}" for k in ("inertia", "viscous", "coulomb") for x in (i, t)))
+        for name, i, t in zip(res["motors"], res["identified"], res["true"], strict=True)
+    ]
+    print(markdown_table(header, rows, align="l" + "r" * (len(header) - 1)))
     err = res["max_relative_error"]
     print(f"max relative error: B {err['inertia']:.1%}, β {err['viscous']:.1%}, α {err['coulomb']:.1%}")
     if as_json:

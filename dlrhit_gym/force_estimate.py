@@ -15,6 +15,7 @@ import numpy as np
 from numba import njit
 
 from .kinematics import finger_fk, fold_distal, gravity_equilibrium_step, link_dynamics, point_jacobian
+from .linalg3 import inv3
 
 _ITERATIONS = 3  # fixed-point steps of q̄(θ) from q = L⁻¹θ; each contracts the error by about 1e-3
 
@@ -61,6 +62,9 @@ def force_estimates(
     qbar = np.empty(3)
     p = np.empty(3)
     b = np.empty(3)
+    G = np.empty((3, 3))
+    Ginv = np.empty((3, 3))
+    Jb = np.empty(3)
     for f in range(n):
         for i in range(3):
             qbar[i] = L_inv[i, 0] * theta[f, 0] + L_inv[i, 1] * theta[f, 1] + L_inv[i, 2] * theta[f, 2]
@@ -88,10 +92,15 @@ def force_estimates(
         g0, g1, g2 = g4[0], g4[1], g4[2] + g4[3]
         for c in range(3):
             b[c] = L_inv[0, c] * g0 + L_inv[1, c] * g1 + L_inv[2, c] * g2 - tau_s[f, c]
-        # damped least squares of J_θᵀ F = b: (J_θ J_θᵀ + λ I) F = J_θ b
-        G = Jth @ Jth.T
+        # damped least squares of J_θᵀ F = b: (J_θ J_θᵀ + λ I) F = J_θ b, 3×3 by hand (no BLAS, no scipy)
+        for r in range(3):
+            for c in range(3):
+                G[r, c] = Jth[r, 0] * Jth[c, 0] + Jth[r, 1] * Jth[c, 1] + Jth[r, 2] * Jth[c, 2]
         lam = 1e-6 * (G[0, 0] + G[1, 1] + G[2, 2])
         for k in range(3):
             G[k, k] += lam
-        out[f] = np.linalg.solve(G, Jth @ b)
+            Jb[k] = Jth[k, 0] * b[0] + Jth[k, 1] * b[1] + Jth[k, 2] * b[2]
+        inv3(G, Ginv)
+        for k in range(3):
+            out[f, k] = Ginv[k, 0] * Jb[0] + Ginv[k, 1] * Jb[1] + Ginv[k, 2] * Jb[2]
     return out

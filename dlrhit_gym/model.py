@@ -1,7 +1,8 @@
 """Loads a scene from ``assets/`` into an ``MjModel`` for a subset of fingers, and maps indices.
 
 The plant knows nothing of the controller: this module only writes the drive-train parameters of
-:class:`~dlrhit_gym.params.DriveParams` into the model and records where each finger's joints,
+:class:`~dlrhit_gym.params.DriveParams` and the contact parameters of
+:class:`~dlrhit_gym.params.ContactParams` into the model and records where each finger's joints,
 motors, actuators, sites and geoms live.
 """
 
@@ -14,7 +15,7 @@ import mujoco
 import numpy as np
 
 from .mjcf import LINK_JOINTS, MOTORS, SCENES
-from .params import FINGERS, HandParams
+from .params import CONTACT_PRIORITY, FINGERS, HandParams
 
 
 def validate_fingers(fingers) -> tuple[str, ...]:
@@ -57,7 +58,35 @@ def load_model(scene: str, fingers: tuple[str, ...], params: HandParams) -> mujo
             _remove_finger(spec, f)
     model = spec.compile()
     apply_drive(model, fingers, params)
+    apply_contacts(model, params)
     return model
+
+
+OBJECT_GEOMS: tuple[str, ...] = ("object_sphere", "object_cylinder", "object_box")
+"""The free objects of the table scene."""
+
+
+def contact_kinds(model: mujoco.MjModel) -> dict[str, np.ndarray]:
+    """Geom ids of each kind of :class:`~dlrhit_gym.params.ContactParams`: "surface" (wall or table),
+    "object" (the free objects) and "finger" (every other colliding geom: links and palm)."""
+    names = [model.geom(g).name for g in range(model.ngeom)]
+    surface = [g for g, n in enumerate(names) if n == "surface"]
+    objects = [g for g, n in enumerate(names) if n in OBJECT_GEOMS]
+    colliding = (model.geom_contype != 0) | (model.geom_conaffinity != 0)
+    finger = [g for g in np.flatnonzero(colliding) if g not in surface and g not in objects]
+    return {k: np.array(v, int) for k, v in (("finger", finger), ("surface", surface), ("object", objects))}
+
+
+def apply_contacts(model: mujoco.MjModel, params: HandParams) -> None:
+    """Write ``params.contact`` into a compiled model: per kind of geom its priority (the higher one sets
+    every parameter of a contact, so MuJoCo never mixes two geoms), condim, solref, solimp and friction."""
+    for kind, geoms in contact_kinds(model).items():
+        c = getattr(params.contact, kind)
+        model.geom_priority[geoms] = CONTACT_PRIORITY[kind]
+        model.geom_condim[geoms] = c.condim
+        model.geom_solref[geoms] = c.solref
+        model.geom_solimp[geoms] = c.solimp
+        model.geom_friction[geoms] = c.friction
 
 
 def apply_drive(model: mujoco.MjModel, fingers: tuple[str, ...], params: HandParams) -> None:

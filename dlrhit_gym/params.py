@@ -187,6 +187,42 @@ class ScenePosture:
 
 
 @dataclass(frozen=True)
+class ContactSpec:
+    """MuJoCo parameters of one kind of contact, used whole (no mixing between two geoms)."""
+
+    solref: tuple[float, float]  # (time constant s, damping ratio)
+    solimp: tuple[float, float, float, float, float]  # (d0, d_width, width m, midpoint, power)
+    friction: tuple[float, float, float]  # (sliding, torsional m, rolling m)
+    condim: int  # 3: point contact with friction; 4: + torsional (soft finger)
+
+
+@dataclass(frozen=True)
+class ContactParams:
+    """Every contact the scenes make [E] (no contact data of the hand is published).
+
+    MuJoCo would mix the parameters of two touching geoms (``solref``/``solimp`` averaged, friction the
+    larger), and 4.1 removed ``solmix``, its weight.  Here each kind of geom has a ``priority`` and the
+    geom of higher priority sets all of a contact's parameters, on every MuJoCo version:
+    finger (0) < surface (1) < object (2).  :func:`dlrhit_gym.model.apply_contacts` writes them into each
+    Hand's model (so overrides reach the plant); :mod:`dlrhit_gym.mjcf` writes them into ``assets/``.
+    """
+
+    # finger–finger and finger–palm: MuJoCo's defaults
+    finger: ContactSpec = ContactSpec((0.02, 1.0), (0.9, 0.95, 0.001, 0.5, 2.0), (1.0, 0.005, 0.0001), 3)
+    # anything against the wall or the table: the parameters that MuJoCo's mixing gave the fingertip–surface
+    # contact before they were made explicit (the surface's 0.002 s averaged with the finger's 0.02 s, the
+    # finger's larger friction 1.0).  About 5 kN/m: softer than a rigid block; kept so that the tasks and the
+    # trained baselines stay as they were recorded [E]
+    surface: ContactSpec = ContactSpec((0.011, 1.0), (0.925, 0.97, 0.001, 0.5, 2.0), (1.0, 0.005, 0.0001), 3)
+    # grasped objects against fingers and table: stiff soft-finger contacts with torsional friction [E]
+    object: ContactSpec = ContactSpec((0.004, 1.0), (0.99, 0.999, 0.001, 0.5, 2.0), (1.0, 0.005, 0.0001), 4)
+
+
+CONTACT_PRIORITY = {"finger": 0, "surface": 1, "object": 2}
+"""MuJoCo ``priority`` of each kind of geom in :class:`ContactParams`."""
+
+
+@dataclass(frozen=True)
 class HandParams:
     """All parameters of one simulated hand; override with ``dataclasses.replace``."""
 
@@ -197,3 +233,4 @@ class HandParams:
     observer: ObserverParams = field(default_factory=ObserverParams)
     controller: ControllerParams = field(default_factory=ControllerParams)
     posture: ScenePosture = field(default_factory=ScenePosture)
+    contact: ContactParams = field(default_factory=ContactParams)

@@ -5,60 +5,167 @@ Per-task hyperparameters live in ``agents/configs/<Task>.toml`` (shipped as ``dl
 and one table per algorithm with its keyword arguments; ``[her]`` turns on hindsight experience replay
 for goal-conditioned tasks.  A training run writes into ``--out``:
 
-``model.zip`` (the final policy), ``best_model.zip``, ``checkpoints/``, ``tb/`` (TensorBoard),
-``evaluations.npz``, ``learning_curve.csv`` / ``.png`` and ``command.txt`` (the exact command).
+``model.zip`` (the final policy), ``vecnormalize.pkl`` (its observation statistics), ``best_model.zip``,
+``checkpoints/`` (models with their statistics), ``tb/`` (TensorBoard), ``evaluations.npz``,
+``learning_curve.csv`` / ``.png``, ``summary.json`` (steps, wall time, final evaluation) and
+``command.txt`` (the exact command).
+
+A run evaluates the policy at least :data:`MIN_EVALUATIONS` times (every ``eval_every`` steps, by
+default the config's period or a fifth of the run, whichever is shorter) and always once at its end.
+Tasks are named by their short name (``FingerPress``) or their Gymnasium id (``DLRHit/FingerPress-v0``,
+``dlrhit_gym:DLRHit/FingerPress-v0``).  The ``rl`` extra (``pip install 'dlrhit-gym[rl]'``) provides
+Stable-Baselines3, torch and TensorBoard; without it :class:`MissingDependency` says so.
 """
 
 from __future__ import annotations
 
+import importlib
 import json
+import math
+import re
 import shlex
 import sys
 import time
+import tomllib
 from importlib import resources
 from pathlib import Path
+from types import ModuleType
 
 import gymnasium as gym
 import numpy as np
-import tomllib
 
 TASKS = ("FingerReach", "FingerPress", "FingerSlide", "HandReach", "HandGrasp")
 NORMALIZATION_FILE = "vecnormalize.pkl"  # observation statistics saved beside model.zip when normalising
 ALGOS = ("sac", "ppo")
+MIN_EVALUATIONS = 5  # a run shorter than 5 × the config's eval_every evaluates every steps // 5
+VIDEO_FFMPEG_SUFFIXES = (".mp4", ".m4v", ".mov", ".mkv", ".avi", ".webm")
 
 
-def _check_task(task: str) -> str:
-    if task not in TASKS:
-        raise ValueError(f"task must be one of {TASKS}, got {task!r}")
-    return task
+class MissingDependency(ModuleNotFoundError):
+    """An optional dependency of dlrhit-gym is not installed; the message names the extra to install."""
+
+
+def require(module: str, extra: str, purpose: str) -> ModuleType:
+    """Import ``module`` or raise :class:`MissingDependency` naming ``pip install 'dlrhit-gym[extra]'``."""
+    try:
+        return importlib.import_module(module)
+    except ModuleNotFoundError as e:
+        missing = e.name or module
+        raise MissingDependency(
+            f"{purpose} needs {missing}, part of the optional extra '{extra}' of dlrhit-gym: "
+            f"pip install 'dlrhit-gym[{extra}]'",
+            name=missing,
+        ) from None
+
+
+def _require_sb3(purpose: str) -> None:
+    require("torch", "rl", purpose)
+    require("stable_baselines3", "rl", purpose)
+
+
+def task_name(task: str) -> str:
+    """The short name of ``task``, given as a name (``FingerPress``, any case), a Gymnasium id
+    (``DLRHit/FingerPress-v0``) or an id with its module (``dlrhit_gym:DLRHit/FingerPress-v0``)."""
+    if not isinstance(task, str):
+        raise ValueError(f"task must be a string, got {task!r}")
+    name = task.strip()
+    module, sep, rest = name.partition(":")
+    if sep:
+        if module != "dlrhit_gym":
+            raise ValueError(f"task {task!r}: the module before ':' must be dlrhit_gym")
+        name = rest
+    m = re.fullmatch(r"(?:DLRHit/)?(\w+?)(?:-v0)?", name, flags=re.IGNORECASE)
+    known = {t.lower(): t for t in TASKS}
+    if m and m[1].lower() in known:
+        return known[m[1].lower()]
+    from .envs import ENV_IDS
+
+    registered = {i.split("/")[1].removesuffix("-v0").lower(): i for i in ENV_IDS}
+    if m and m[1].lower() in registered:
+        raise ValueError(
+            f"task {registered[m[1].lower()]} has no training config (agents/configs/); the tasks with one: "
+            f"{', '.join(TASKS)}"
+        )
+    raise ValueError(
+        f"task must be one of {', '.join(TASKS)} or its id DLRHit/<task>-v0 (optionally prefixed with "
+        f"dlrhit_gym:), got {task!r}"
+    )
 
 
 def env_id(task: str) -> str:
-    return f"DLRHit/{_check_task(task)}-v0"
+    """The Gymnasium id of ``task`` (``DLRHit/<Task>-v0``)."""
+    return f"DLRHit/{task_name(task)}-v0"
 
 
 def load_config(task: str) -> dict:
     """The shipped hyperparameters of ``task`` (``agents/configs/<task>.toml``)."""
-    text = (resources.files("dlrhit_gym.agents") / "configs" / f"{_check_task(task)}.toml").read_text()
+    text = (resources.files("dlrhit_gym.agents") / "configs" / f"{task_name(task)}.toml").read_text()
     return tomllib.loads(text)
 
 
 def baseline_path(task: str) -> Path:
     """Where the shipped trained policy of ``task`` lives (``agents/<task>/model.zip``)."""
-    with resources.as_file(resources.files("dlrhit_gym.agents") / _check_task(task) / "model.zip") as p:
+    with resources.as_file(resources.files("dlrhit_gym.agents") / task_name(task) / "model.zip") as p:
         return Path(p)
 
 
 def _algo_class(algo: str):
-    from stable_baselines3 import PPO, SAC
-
     if algo not in ALGOS:
         raise ValueError(f"algo must be one of {ALGOS}, got {algo!r}")
+    from stable_baselines3 import PPO, SAC
+
     return {"sac": SAC, "ppo": PPO}[algo]
+
+
+def set_threads(threads: int | None) -> None:
+    """``torch.set_num_threads(threads)`` (``None``: leave torch's default, one thread per core).
+
+    The networks here are small (2 × 128 or 2 × 256 units): torch's intra-op threads gain nothing and, on
+    a loaded machine, compete with the environments — SAC on FingerReach with both of two cores busy
+    elsewhere ran 101 steps/s with one thread and 33 with torch's default (two)."""
+    if threads is None:
+        return
+    if int(threads) < 1:
+        raise ValueError(f"threads must be >= 1, got {threads}")
+    import torch
+
+    torch.set_num_threads(int(threads))
+
+
+def ppo_rollout(steps: int, n_envs: int, n_steps: int, batch_size: int) -> tuple[int, int]:
+    """PPO's ``(n_steps, batch_size)`` for a budget of ``steps`` environment steps on ``n_envs`` envs.
+
+    PPO collects whole rollouts of ``n_steps × n_envs`` steps, so a rollout longer than the budget, or one
+    that does not divide it, runs past ``steps``.  Returns the configured values where ``n_steps × n_envs``
+    divides ``steps``; otherwise the ``n_steps`` in [n_steps_max / 2, n_steps_max] (n_steps_max =
+    min(n_steps, steps // n_envs)) that overshoots the budget least (exactly, where one divides it),
+    with the largest ``batch_size`` ≤ the configured one that divides the rollout (so no mini-batch is
+    truncated)."""
+    if n_envs < 1 or n_steps < 1 or batch_size < 1:
+        raise ValueError(f"n_envs, n_steps and batch_size must be >= 1, got {n_envs}, {n_steps}, {batch_size}")
+    if steps < 2 * n_envs:
+        raise ValueError(f"PPO needs at least 2 steps per environment: steps >= {2 * n_envs}, got {steps}")
+
+    def batch(rollout: int) -> int:
+        return max(d for d in range(1, min(batch_size, rollout) + 1) if rollout % d == 0)
+
+    if n_steps * n_envs <= steps and steps % (n_steps * n_envs) == 0 and (n_steps * n_envs) % batch_size == 0:
+        return n_steps, batch_size
+    top = max(2, min(n_steps, steps // n_envs))
+
+    def cost(n: int) -> tuple:
+        rollout = n * n_envs
+        overshoot = math.ceil(steps / rollout) * rollout - steps
+        b = batch(rollout)
+        return (b < min(batch_size, rollout) // 2, overshoot, -n)  # a usable batch, least overshoot, long
+
+    best = min(range(max(2, (top + 1) // 2), top + 1), key=cost)
+    return best, batch(best * n_envs)
 
 
 def make_vec_env(task: str, n_envs: int, seed: int, env_kwargs: dict | None = None, subprocess: bool = False):
     """``n_envs`` monitored copies of the task (subprocesses when ``subprocess`` and ``n_envs`` > 1)."""
+    _require_sb3("training")
     from stable_baselines3.common.env_util import make_vec_env as sb3_make_vec_env
     from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
 
@@ -69,6 +176,51 @@ def make_vec_env(task: str, n_envs: int, seed: int, env_kwargs: dict | None = No
     vec_cls = SubprocVecEnv if subprocess and n_envs > 1 else DummyVecEnv
     return sb3_make_vec_env(
         f"dlrhit_gym:{env_id(task)}", n_envs=n_envs, seed=seed, env_kwargs=env_kwargs or {}, vec_env_cls=vec_cls
+    )
+
+
+def _callbacks(eval_env, out: Path, eval_freq: int, eval_episodes: int, save_freq: int):
+    """SB3's evaluation and checkpoint callbacks, each also run once at the end of training (unless
+    its last run was at the final step): a run of any length ends with an evaluation and a checkpoint."""
+    from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback, EvalCallback
+
+    class FinalEvalCallback(EvalCallback):
+        def _on_training_end(self) -> None:
+            self.num_timesteps = self.model.num_timesteps
+            if self.evaluations_timesteps and self.evaluations_timesteps[-1] == self.num_timesteps:
+                return
+            freq, self.eval_freq = self.eval_freq, 1  # _on_step evaluates where n_calls % eval_freq == 0
+            try:
+                self._on_step()
+            finally:
+                self.eval_freq = freq
+
+    class FinalCheckpointCallback(CheckpointCallback):
+        def _on_training_end(self) -> None:
+            self.num_timesteps = self.model.num_timesteps
+            if Path(self._checkpoint_path(extension="zip")).exists():
+                return
+            freq, self.save_freq = self.save_freq, 1
+            try:
+                self._on_step()
+            finally:
+                self.save_freq = freq
+
+    return CallbackList(
+        [
+            FinalEvalCallback(
+                eval_env,
+                n_eval_episodes=eval_episodes,
+                eval_freq=eval_freq,
+                log_path=str(out),
+                best_model_save_path=str(out),
+                deterministic=True,
+                verbose=0,
+            ),
+            FinalCheckpointCallback(
+                save_freq=save_freq, save_path=str(out / "checkpoints"), name_prefix="model", save_vecnormalize=True
+            ),
+        ]
     )
 
 
@@ -85,24 +237,74 @@ def train(
     progress_bar: bool = True,
     command: str | None = None,
     algo_kwargs: dict | None = None,
+    threads: int | None = 1,
+    verbose: bool = False,
 ) -> Path:
     """Train ``algo`` on ``task`` with the shipped hyperparameters (``algo_kwargs`` overrides some);
-    returns the output directory."""
-    from stable_baselines3 import HerReplayBuffer
-    from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback, EvalCallback
+    returns the output directory (its ``summary.json`` holds the final evaluation, see
+    :func:`training_summary`).
 
+    ``eval_every`` (environment steps; default: the config's, at most ``steps // 5``) sets the period of
+    the evaluations on ``eval_episodes`` episodes (default: the config's); the run also evaluates at its
+    end.  ``threads`` sets torch's thread count (``None``: torch's default).  PPO's ``n_steps`` and
+    ``batch_size`` are fitted to ``steps`` (:func:`ppo_rollout`).  ``verbose`` prints the plan and any
+    adjustment."""
+    task = task_name(task)
+    if algo not in ALGOS:
+        raise ValueError(f"algo must be one of {ALGOS}, got {algo!r}")
+    _require_sb3("dlrhit-gym train")
+    require("tensorboard", "rl", "dlrhit-gym train (TensorBoard logs)")
+    if progress_bar:
+        require("rich", "rl", "the progress bar of dlrhit-gym train")
+        require("tqdm", "rl", "the progress bar of dlrhit-gym train")
+    from stable_baselines3 import HerReplayBuffer
+
+    say = print if verbose else (lambda *a, **k: None)
     cls = _algo_class(algo)
     cfg = load_config(task)
     run = cfg.get("train", {})
-    steps = int(steps or run.get("steps", 50_000))
+    steps = int(steps if steps is not None else run.get("steps", 50_000))
     if steps < 1:
         raise ValueError(f"steps must be >= 1, got {steps}")
-    eval_every = int(eval_every or run.get("eval_every", 5000))
-    eval_episodes = int(eval_episodes or run.get("eval_episodes", 10))
+    if n_envs < 1:
+        raise ValueError(f"n_envs must be >= 1, got {n_envs}")
+    if eval_every is None:
+        eval_every = min(int(run.get("eval_every", 5000)), max(1, steps // MIN_EVALUATIONS))
+    eval_every = int(eval_every)
+    if eval_every < 1:
+        raise ValueError(f"eval_every must be >= 1, got {eval_every}")
+    eval_episodes = int(eval_episodes if eval_episodes is not None else run.get("eval_episodes", 10))
+    if eval_episodes < 1:
+        raise ValueError(f"eval_episodes must be >= 1, got {eval_episodes}")
+    hyper = {**cfg.get(algo, {}), **(algo_kwargs or {})}
+    notes = []
+    if algo == "ppo":
+        n_steps, batch_size = hyper.get("n_steps", 2048), hyper.get("batch_size", 64)
+        hyper["n_steps"], hyper["batch_size"] = ppo_rollout(steps, n_envs, n_steps, batch_size)
+        if (hyper["n_steps"], hyper["batch_size"]) != (n_steps, batch_size):
+            notes.append(
+                f"PPO: n_steps {n_steps} → {hyper['n_steps']}, batch_size {batch_size} → {hyper['batch_size']} "
+                f"(rollouts of {n_envs} env(s) × {hyper['n_steps']} steps fit --steps {steps})"
+            )
+        rollout = hyper["n_steps"] * n_envs
+        planned, why = math.ceil(steps / rollout) * rollout, f"PPO collects whole rollouts of {rollout} steps"
+    else:
+        planned, why = math.ceil(steps / n_envs) * n_envs, f"the {n_envs} envs step together"
+    if planned != steps:
+        notes.append(f"runs {planned:,} steps, not {steps:,}: {why}")
+    set_threads(threads)
     kwargs = {**cfg.get("env", {}), **(env_kwargs or {})}
     out = Path(out or Path("runs") / f"{task}-{algo}-s{seed}")
     out.mkdir(parents=True, exist_ok=True)
     (out / "command.txt").write_text((command or shlex.join(["dlrhit-gym", *sys.argv[1:]])) + "\n")
+    say(
+        f"training {algo.upper()}{' + HER' if algo == 'sac' and 'her' in cfg else ''} on {env_id(task)} for "
+        f"{steps:,} steps ({n_envs} env{'s' if n_envs > 1 else ''}, seed {seed}, "
+        f"{threads or 'default'} torch thread{'s' if threads != 1 else ''}); evaluation every {eval_every:,} steps "
+        f"and at the end on {eval_episodes} episode{'s' if eval_episodes != 1 else ''} → {out}"
+    )
+    for note in notes:
+        say(note)
     env = make_vec_env(task, n_envs, seed, kwargs, subprocess=True)
     eval_env = make_vec_env(task, 1, seed + 10_000, kwargs)
     if run.get("normalize_observations", False):  # running mean/std of the observations (SB3 VecNormalize)
@@ -110,50 +312,190 @@ def train(
 
         env = VecNormalize(env, norm_obs=True, norm_reward=False)
         eval_env = VecNormalize(eval_env, norm_obs=True, norm_reward=False, training=False)  # synced by EvalCallback
-    hyper = {**cfg.get(algo, {}), **(algo_kwargs or {})}
     if algo == "sac" and "her" in cfg:
         hyper["replay_buffer_class"] = HerReplayBuffer
         hyper["replay_buffer_kwargs"] = dict(cfg["her"])
     policy = "MultiInputPolicy" if isinstance(env.observation_space, gym.spaces.Dict) else "MlpPolicy"
     model = cls(policy, env, seed=seed, verbose=0, tensorboard_log=str(out / "tb"), device="cpu", **hyper)
     per_env = max(1, eval_every // n_envs)
-    callbacks = CallbackList(
-        [
-            EvalCallback(
-                eval_env,
-                n_eval_episodes=eval_episodes,
-                eval_freq=per_env,
-                log_path=str(out),
-                best_model_save_path=str(out),
-                deterministic=True,
-                verbose=0,
-            ),
-            CheckpointCallback(
-                save_freq=max(per_env, steps // (5 * n_envs)), save_path=str(out / "checkpoints"), name_prefix="model"
-            ),
-        ]
-    )
+    callbacks = _callbacks(eval_env, out, per_env, eval_episodes, max(per_env, steps // (MIN_EVALUATIONS * n_envs)))
     t0 = time.perf_counter()
-    model.learn(total_timesteps=steps, callback=callbacks, progress_bar=progress_bar, tb_log_name=algo)
-    wall = time.perf_counter() - t0
-    model.save(out / "model.zip")
-    if hasattr(env, "obs_rms"):
-        env.save(str(out / NORMALIZATION_FILE))
-    env.close()
-    eval_env.close()
-    write_learning_curve(out, title=f"{algo.upper()} on {env_id(task)} (seed {seed})", wall_time_s=wall)
+    try:
+        model.learn(total_timesteps=steps, callback=callbacks, progress_bar=progress_bar, tb_log_name=algo)
+        wall = time.perf_counter() - t0
+        model.save(out / "model.zip")
+        if hasattr(env, "obs_rms"):
+            env.save(str(out / NORMALIZATION_FILE))
+    finally:
+        env.close()
+        eval_env.close()
+    title = f"{algo.upper()} on {env_id(task)} (seed {seed})"
+    write_learning_curve(out, title=title, wall_time_s=wall)
+    summary = {
+        "task": task,
+        "env_id": env_id(task),
+        "algo": algo,
+        "seed": seed,
+        "n_envs": n_envs,
+        "steps": int(model.num_timesteps),
+        "requested_steps": steps,
+        "wall_time_s": wall,
+        "steps_per_s": model.num_timesteps / wall if wall > 0 else float("nan"),
+        "threads": threads,
+        "env_kwargs": kwargs,
+        "notes": notes,
+        "final_evaluation": _last_evaluation(out),
+    }
+    (out / "summary.json").write_text(json.dumps(summary, indent=2, default=str) + "\n")
     return out
 
 
-def _load_normalization(path: Path, env: gym.Env):
-    """The observation normalisation a policy was trained with (identity if it was trained without)."""
+def _last_evaluation(out: Path) -> dict | None:
+    path = out / "evaluations.npz"
     if not path.exists():
+        return None
+    ev = np.load(path)
+    if not len(ev["timesteps"]):
+        return None
+    returns = ev["results"][-1]
+    successes = ev["successes"][-1] if "successes" in ev and ev["successes"].size else None
+    return {
+        "timesteps": int(ev["timesteps"][-1]),
+        "episodes": int(returns.size),
+        "mean_return": float(returns.mean()),
+        "std_return": float(returns.std()),
+        "success_rate": float(np.mean(successes)) if successes is not None else None,
+        "evaluations": int(len(ev["timesteps"])),
+    }
+
+
+def training_summary(out: Path | str) -> dict:
+    """The ``summary.json`` a :func:`train` run wrote into ``out``."""
+    return json.loads((Path(out) / "summary.json").read_text())
+
+
+def format_training_summary(summary: dict, out: Path | str) -> str:
+    """Two lines for the end of ``dlrhit-gym train``: where the files are, and the final evaluation."""
+    task, algo = summary["task"], summary["algo"]
+    lines = [
+        f"model, learning curve and logs in {out} (evaluate: dlrhit-gym evaluate {task} --policy "
+        f"{Path(out) / 'model.zip'})"
+    ]
+    ev = summary.get("final_evaluation")
+    head = (
+        f"{task} {algo.upper()}, {summary['steps']:,} steps in {summary['wall_time_s']:.0f} s "
+        f"({summary['steps_per_s']:.0f} steps/s)"
+    )
+    if ev is None:
+        lines.append(f"{head}: no evaluation recorded")
+    else:
+        rate = "n/a" if ev["success_rate"] is None else f"{ev['success_rate']:.0%}"
+        n = ev["episodes"]
+        lines.append(
+            f"{head}: final evaluation ({n} episode{'s' if n != 1 else ''}) success rate {rate}, "
+            f"mean return {ev['mean_return']:.2f} ± {ev['std_return']:.2f}"
+        )
+    return "\n".join(lines)
+
+
+def _normalization_file(policy: Path, task: str) -> Path | None:
+    """The observation statistics saved with ``policy``: ``vecnormalize.pkl`` beside ``dlrhit-gym train``'s
+    models, ``<prefix>_vecnormalize_<N>_steps.pkl`` beside a checkpoint, or rl-zoo3's
+    ``<run>/<env>/vecnormalize.pkl``."""
+    candidates = []
+    m = re.fullmatch(r"(.+)_(\d+)_steps", policy.stem)
+    if m:
+        candidates.append(policy.parent / f"{m[1]}_vecnormalize_{m[2]}_steps.pkl")
+    else:
+        candidates.append(policy.parent / NORMALIZATION_FILE)
+        candidates.append(policy.parent / policy.stem / NORMALIZATION_FILE)  # rl-zoo3: <run>/<env>.zip
+        candidates.append(policy.parent / env_id(task).replace("/", "-") / NORMALIZATION_FILE)  # its best_model
+    return next((c for c in candidates if c.is_file()), None)
+
+
+def _load_normalization(path: Path | None, env: gym.Env):
+    """The observation normalisation a policy was trained with (identity if it was trained without)."""
+    if path is None or not path.exists():
         return lambda obs: obs
     from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
     vn = VecNormalize.load(str(path), DummyVecEnv([lambda: env]))
     vn.training = False
     return vn.normalize_obs
+
+
+def describe_space(space: gym.Space) -> str:
+    """A space in a few words — type, dtype and shape, never its bounds."""
+    if isinstance(space, gym.spaces.Dict):
+        return "Dict(" + ", ".join(f"{k}: {describe_space(v)}" for k, v in space.spaces.items()) + ")"
+    if isinstance(space, gym.spaces.Box):
+        return f"Box({space.dtype}, shape {space.shape})"
+    if isinstance(space, gym.spaces.Discrete):
+        return f"Discrete({space.n})"
+    return type(space).__name__ + (f", shape {space.shape}" if space.shape else "")
+
+
+def _spaces_fit(obs_space, act_space, env: gym.Env) -> bool:
+    try:
+        return bool(obs_space == env.observation_space and act_space == env.action_space)
+    except Exception:  # incomparable spaces
+        return False
+
+
+def _tasks_fitting(obs_space, act_space) -> list[str]:
+    """Tasks (with their configs' env kwargs, or another impedance mode) whose spaces equal these."""
+    from .envs import IMPEDANCE_MODES
+
+    fits = []
+    for t in TASKS:
+        base = load_config(t).get("env", {})
+        variants = [base] + [{**base, "impedance_mode": m} for m in IMPEDANCE_MODES if m != base.get("impedance_mode")]
+        for kw in variants:
+            try:
+                env = gym.make(env_id(t), **kw)
+            except Exception:
+                continue
+            try:
+                if _spaces_fit(obs_space, act_space, env):
+                    extra = {k: v for k, v in kw.items() if base.get(k) != v}
+                    fits.append(env_id(t) + (f" with {extra}" if extra else ""))
+                    break
+            finally:
+                env.close()
+    return fits
+
+
+def check_policy_spaces(path: Path, obs_space, act_space, env: gym.Env, task: str, env_kwargs: dict) -> None:
+    """Raise ``ValueError`` naming the spaces' shapes (and the tasks the policy fits) where the spaces a
+    policy was trained on differ from the env's."""
+    if obs_space is None or act_space is None or _spaces_fit(obs_space, act_space, env):
+        return
+    fits = _tasks_fitting(obs_space, act_space)
+    hint = (
+        f"it fits {', '.join(fits)}"
+        if fits
+        else "it fits none of the tasks with their configs' env kwargs (trained with other env kwargs?)"
+    )
+    raise ValueError(
+        f"policy {path} does not fit {env_id(task)} (env kwargs {env_kwargs}): it was trained on observations "
+        f"{describe_space(obs_space)} and actions {describe_space(act_space)}, the env has observations "
+        f"{describe_space(env.observation_space)} and actions {describe_space(env.action_space)}; {hint}"
+    )
+
+
+def check_video_path(video: Path | str) -> Path:
+    """Fail early (before any episode runs) where ``video``'s format needs a writer that is missing:
+    ``.gif`` needs only Pillow; other formats imageio, and ``.mp4`` & co. its ffmpeg plugin."""
+    path = Path(video)
+    suffix = path.suffix.lower()
+    if not suffix:
+        raise ValueError(f"--video {video}: give a file name with its format, e.g. episode.gif or episode.mp4")
+    if suffix != ".gif":
+        purpose = f"--video {path.name} (only .gif is written without it)"
+        require("imageio", "video", purpose)
+        if suffix in VIDEO_FFMPEG_SUFFIXES:
+            require("imageio_ffmpeg", "video", purpose)
+    return path
 
 
 def write_learning_curve(out: Path, title: str, wall_time_s: float | None = None) -> None:
@@ -215,39 +557,60 @@ def evaluate(
     seed: int = 0,
     video: Path | str | None = None,
     env_kwargs: dict | None = None,
+    threads: int | None = 1,
 ) -> dict:
-    """Success rate, mean return and mean task metrics of a policy over ``episodes`` episodes.
+    """Success rate, mean return and mean task metrics of a policy over ``episodes`` episodes (seeds
+    ``seed``, ``seed + 1``, …).
 
     Exactly one of ``policy`` (a saved SB3 model), ``baseline`` (the shipped policy) or ``scripted``
-    (the hand-written controller of :mod:`dlrhit_gym.envs.scripted`) selects the actor.
+    (the hand-written controller of :mod:`dlrhit_gym.envs.scripted`) selects the actor.  A policy whose
+    observation or action space differs from the task's raises ``ValueError`` naming both and the tasks
+    it fits.  ``video`` records the first episode (``.gif``; other formats need the ``video`` extra).
+    ``threads``: torch's thread count (``None``: torch's default).
     """
     import dlrhit_gym.envs  # noqa: F401
 
+    task = task_name(task)
     if sum([policy is not None, baseline, scripted]) != 1:
         raise ValueError("exactly one of policy, baseline or scripted must be given")
     if episodes < 1:
         raise ValueError(f"episodes must be >= 1, got {episodes}")
+    if video is not None:
+        video = check_video_path(video)
+    path = None
+    if not scripted:
+        path = baseline_path(task) if baseline else Path(policy)
+        if not path.exists():
+            raise ValueError(f"policy file not found: {path}")
+        _require_sb3("evaluating a trained policy")
+        set_threads(threads)
     kwargs = {**load_config(task).get("env", {}), **(env_kwargs or {})}
     env = gym.make(env_id(task), render_mode="rgb_array" if video else None, **kwargs)
+    norm_file = None
     if scripted:
         from .envs.scripted import scripted_policy
 
         act = scripted_policy(env)
     else:
-        path = baseline_path(task) if baseline else Path(policy)
-        if not path.exists():
-            raise ValueError(f"policy file not found: {path}")
         from stable_baselines3.common.base_class import BaseAlgorithm
         from stable_baselines3.common.save_util import load_from_zip_file
 
-        data, _, _ = load_from_zip_file(path, device="cpu")
+        try:
+            data, _, _ = load_from_zip_file(path, device="cpu")
+        except Exception as e:  # not a zip, or not SB3's
+            raise ValueError(f"policy {path} is not a saved Stable-Baselines3 model ({type(e).__name__}: {e})") from e
+        if not isinstance(data, dict):
+            raise ValueError(f"policy {path} is not a saved Stable-Baselines3 model")
         # the saved hyperparameters tell the algorithm: SAC has an entropy target, PPO a clip range
         algo = "sac" if "target_entropy" in data else "ppo" if "clip_range" in data else None
         if algo is None:
             raise ValueError(f"policy {path} is not a SAC or PPO model")
-        model: BaseAlgorithm = _algo_class(algo).load(path, env=env, device="cpu")  # HER's buffer needs the env
+        check_policy_spaces(path, data.get("observation_space"), data.get("action_space"), env, task, kwargs)
+        # HER's buffer needs the env; verbose 0: no "Wrapping the env ..." lines from models saved verbose
+        model: BaseAlgorithm = _algo_class(algo).load(path, env=env, device="cpu", custom_objects={"verbose": 0})
 
-        norm = _load_normalization(path.parent / NORMALIZATION_FILE, env)
+        norm_file = _normalization_file(path, task)
+        norm = _load_normalization(norm_file, env)
 
         def act(obs):
             return model.predict(norm(obs), deterministic=True)[0]
@@ -260,6 +623,8 @@ def evaluate(
         done, total, infos, work = False, 0.0, [], 0.0
         hand = env.unwrapped.hand
         theta = hand.motor_positions()
+        if video and ep == 0:
+            frames.append(env.render())
         while not done:
             obs, reward, terminated, truncated, info = env.step(act(obs))
             total += float(reward)
@@ -278,23 +643,30 @@ def evaluate(
     keys = sorted({k for m in metrics for k in m})
     result = {
         "task": task,
+        "env_id": env_id(task),
         "actor": "scripted" if scripted else ("baseline" if baseline else str(policy)),
         "episodes": episodes,
+        "seeds": [seed, seed + episodes - 1],
         "success_rate": float(np.mean(successes)),
         "mean_return": float(np.mean(returns)),
         "std_return": float(np.std(returns)),
         "metrics": {k: float(np.mean([m[k] for m in metrics if k in m])) for k in keys},
     }
+    if not scripted:
+        result["normalization"] = str(norm_file) if norm_file else None
     if video:
-        write_video(Path(video), frames, fps=env.metadata.get("render_fps", 25))
+        write_video(video, frames, fps=env.metadata.get("render_fps", 25))
         result["video"] = str(video)
+        result["video_frames"] = len(frames)
     return result
 
 
-def write_video(path: Path, frames: list[np.ndarray], fps: float) -> None:
-    """Write frames as an animated GIF (Pillow) or, with imageio installed, any format imageio knows."""
+def write_video(path: Path | str, frames: list[np.ndarray], fps: float) -> None:
+    """Write frames as an animated GIF (Pillow) or, with the ``video`` extra (imageio, imageio-ffmpeg),
+    any format imageio knows (``.mp4``, …)."""
     if not frames:
         raise ValueError("no frames to write")
+    path = check_video_path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     if path.suffix.lower() == ".gif":
         from PIL import Image
@@ -302,20 +674,27 @@ def write_video(path: Path, frames: list[np.ndarray], fps: float) -> None:
         images = [Image.fromarray(f) for f in frames]
         images[0].save(path, save_all=True, append_images=images[1:], duration=int(1000 / fps), loop=0)
         return
-    try:
-        import imageio.v3 as iio
-    except ImportError:
-        raise ValueError(
-            f"--video {path}: only .gif is supported without imageio; pip install imageio[ffmpeg]"
-        ) from None
+    import imageio.v3 as iio
+
     iio.imwrite(path, np.stack(frames), fps=fps)
 
 
 def print_evaluation(result: dict, as_json: bool = False) -> None:
-    print(f"{result['task']} ({result['actor']}), {result['episodes']} episodes")
-    print(f"  success rate  {result['success_rate']:.1%}")
-    print(f"  mean return   {result['mean_return']:.3f} ± {result['std_return']:.3f}")
+    lo, hi = result.get("seeds", (None, None))
+    seeds = f", seeds {lo}–{hi}" if lo is not None and hi != lo else (f", seed {lo}" if lo is not None else "")
+    n = result["episodes"]
+    episodes = f"{n} episode{'s' if n != 1 else ''}"
+    print(f"{result.get('env_id', result['task'])} ({result['actor']}), {episodes}{seeds}")
+    if result.get("normalization"):
+        print(f"  observation statistics {result['normalization']}")
     for k, v in result["metrics"].items():
-        print(f"  {k:<13} {v:.4g}")
+        print(f"  {k:<22} {v:.4g}")
+    if "video" in result:
+        frames = result.get("video_frames", "?")
+        print(f"  video of the first episode ({frames} frames) written to {Path(result['video']).resolve()}")
+    print(
+        f"success rate {result['success_rate']:.1%}, mean return {result['mean_return']:.3f} ± "
+        f"{result['std_return']:.3f} ({episodes})"
+    )
     if as_json:
         print(json.dumps(result))

@@ -19,6 +19,7 @@ def _rows(path: Path) -> list[dict]:
         return list(csv.DictReader(f))
 
 
+@pytest.mark.rl
 def test_script_trains_evaluates_and_writes_every_output(tmp_path):
     code = action_space.main(
         ["--tasks", "FingerPress", "--spaces", "motor_torque", "--steps", "150", "--seeds", "0", "--episodes", "1",

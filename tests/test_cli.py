@@ -1,12 +1,15 @@
-"""The command line: `dlrhit-gym reproduce` and `dlrhit-gym identify` end to end."""
+"""The command line: `dlrhit-gym reproduce` and `dlrhit-gym identify` end to end, help texts, task names,
+and clear errors (missing extras, an empty --replot folder)."""
 
 from __future__ import annotations
 
 import json
+import sys
+import time
 
 import pytest
 
-from dlrhit_gym.cli import main
+from dlrhit_gym.cli import _parser, main
 
 
 @pytest.fixture(scope="module")
@@ -50,3 +53,113 @@ def test_identify_prints_identified_against_true(capsys):
 def test_bad_subcommand_exits_with_usage():
     with pytest.raises(SystemExit):
         main(["fly"])
+
+
+def test_identify_prints_an_aligned_table(capsys):
+    main(["identify", "--duration", "1"])
+    lines = capsys.readouterr().out.strip().splitlines()
+    table = [line for line in lines if line.startswith("|")]
+    assert len(table) == 2 + 3  # header, rule, one row per motor
+    assert len({len(line) for line in table}) == 1  # aligned
+    assert all(line.count("|") == 8 for line in table)  # 7 columns, each between pipes
+    assert "α true" in table[0] and "index_middle" in table[2]
+
+
+# ---------------------------------------------------------------- help and arguments (no simulation)
+def _help(argv, capsys) -> str:
+    with pytest.raises(SystemExit) as e:
+        main([*argv, "--help"])
+    assert e.value.code == 0
+    return capsys.readouterr().out
+
+
+def test_top_level_help_says_what_the_tool_does(capsys):
+    text = _help([], capsys)
+    assert "DLR/HIT Hand" in text and "examples:" in text
+    assert "dlrhit-gym train FingerReach" in text and "DLRHit/<task>-v0" in text
+
+
+def test_subcommand_help_documents_every_option(capsys):
+    ev = _help(["evaluate"], capsys)
+    assert "FingerPress" in ev and "DLRHit/<task>-v0" in ev  # the task's choices
+    for option in ("--episodes", "--seed", "--video", "--threads"):
+        line = next(line for line in ev.splitlines() if line.strip().startswith(option))
+        assert len(line.split()) > 2, f"{option} has no help"
+    tr = _help(["train"], capsys)
+    for option in ("--eval-every", "--threads", "--seed", "--n-envs"):
+        assert option in tr
+    bench = _help(["bench"], capsys)
+    assert "rest" not in bench and "gains" in bench and "throughput" in bench
+
+
+@pytest.mark.parametrize(
+    "task", ["FingerPress", "fingerpress", "DLRHit/FingerPress-v0", "dlrhit_gym:DLRHit/FingerPress-v0"]
+)
+def test_tasks_by_name_or_gymnasium_id(task):
+    parser, _ = _parser()
+    assert parser.parse_args(["evaluate", task, "--scripted"]).task == "FingerPress"
+    assert parser.parse_args(["train", task]).task == "FingerPress"
+
+
+def test_bare_bench_names_only_the_benchmark(capsys):
+    with pytest.raises(SystemExit):
+        main(["bench"])
+    err = capsys.readouterr().err
+    assert "BENCHMARK" in err and "rest" not in err
+
+
+def test_unknown_task_lists_the_tasks(capsys):
+    with pytest.raises(SystemExit) as e:
+        main(["evaluate", "DLRHit/Juggle-v0", "--scripted"])
+    assert e.value.code == 2
+    assert "FingerReach" in capsys.readouterr().err
+
+
+def test_threads_default_to_one():
+    parser, _ = _parser()
+    assert parser.parse_args(["train", "FingerReach"]).threads == 1
+    assert parser.parse_args(["evaluate", "FingerReach", "--baseline", "--threads", "2"]).threads == 2
+
+
+# ---------------------------------------------------------------- clear errors
+@pytest.mark.parametrize(
+    "argv", [["train", "FingerReach", "--steps", "10"], ["evaluate", "FingerReach", "--baseline", "--episodes", "1"]]
+)
+def test_missing_rl_extra_names_the_extra(argv, monkeypatch, tmp_path, capsys):
+    monkeypatch.setitem(sys.modules, "stable_baselines3", None)  # import fails as if not installed
+    monkeypatch.chdir(tmp_path)
+    with pytest.raises(SystemExit) as e:
+        main(argv)
+    assert e.value.code == 2
+    err = capsys.readouterr().err
+    assert "pip install 'dlrhit-gym[rl]'" in err and "Traceback" not in err
+    assert not (tmp_path / "runs").exists()  # failed before writing anything
+
+
+def test_missing_video_extra_fails_before_the_episodes(monkeypatch, tmp_path, capsys):
+    monkeypatch.setitem(sys.modules, "imageio", None)
+    t0 = time.perf_counter()
+    with pytest.raises(SystemExit) as e:
+        main(["evaluate", "FingerReach", "--scripted", "--video", str(tmp_path / "ep.mp4")])
+    assert e.value.code == 2
+    assert "pip install 'dlrhit-gym[video]'" in capsys.readouterr().err
+    assert time.perf_counter() - t0 < 5  # 50 episodes would take far longer
+
+
+def test_video_is_written_and_its_path_printed(tmp_path, capsys):
+    video = tmp_path / "reach.gif"
+    assert (
+        main(["evaluate", "dlrhit_gym:DLRHit/FingerReach-v0", "--scripted", "--episodes", "1", "--video", str(video)])
+        == 0
+    )
+    out = capsys.readouterr().out
+    assert video.stat().st_size > 1000 and str(video.resolve()) in out
+    assert out.strip().splitlines()[-1].startswith("success rate 100.0%, mean return")
+
+
+def test_replot_of_an_empty_folder_is_a_clear_error(tmp_path, capsys):
+    with pytest.raises(SystemExit) as e:
+        main(["bench", "gains", "--replot", "--out", str(tmp_path)])
+    assert e.value.code == 2
+    err = capsys.readouterr().err
+    assert "no gains.csv" in err and "Traceback" not in err

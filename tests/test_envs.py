@@ -14,9 +14,13 @@ import gymnasium as gym
 import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
-from stable_baselines3.common.env_checker import check_env as sb3_check_env
 
 import dlrhit_gym.envs  # noqa: F401  (registers the ids)
+
+try:
+    from stable_baselines3.common.env_checker import check_env as sb3_check_env
+except ImportError:  # without the rl extra: Gymnasium's checker alone
+    sb3_check_env = None
 from dlrhit_gym import HandParams
 from dlrhit_gym._kernel import VELOCITY_LIMIT
 from dlrhit_gym.envs import CONTROLS, ENV_IDS, IMPEDANCE_MODES, TARGET_MODES
@@ -92,7 +96,8 @@ def _checks(env):
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         check_env(env.unwrapped, skip_render_check=True)
-        sb3_check_env(env.unwrapped, warn=True)
+        if sb3_check_env is not None:
+            sb3_check_env(env.unwrapped, warn=True)
     messages = [str(w.message) for w in caught]
     assert not messages, messages
 
@@ -171,10 +176,30 @@ def test_rgb_array_render_frames_the_task():
 
 
 @pytest.mark.skipif(bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")), reason="has a display")
-def test_human_render_without_display_raises_a_clear_error():
+def test_human_render_without_display_warns_once_and_renders_nothing():
     env = gym.make("DLRHit/FingerReach-v0", render_mode="human", disable_env_checker=True)
-    with pytest.raises(RuntimeError, match="rgb_array"):
+    with pytest.warns(UserWarning, match="rgb_array"):
         env.reset(seed=0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # said once, not on every step
+        env.step(env.action_space.sample())
+        assert env.render() is None
+
+
+@pytest.mark.skipif(bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")), reason="has a display")
+@pytest.mark.parametrize("env_id", TASKS)
+def test_gymnasium_check_env_passes_headless_as_a_user_calls_it(env_id):
+    """``check_env(gym.make(id))`` with default arguments also makes, resets and renders every declared
+    render mode, "human" included."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # its advice (wrapped env, bounds) is not a failure
+        check_env(gym.make(env_id))
+
+
+def test_step_before_reset_asks_for_a_reset():
+    env = gym.make("DLRHit/FingerReach-v0", disable_env_checker=True).unwrapped
+    with pytest.raises(gym.error.ResetNeeded):
+        env.step(env.action_space.sample())
 
 
 # ---------------------------------------------------------------- vector envs
@@ -200,6 +225,7 @@ def test_async_vector_env_with_dict_observations():
 
 
 def test_sb3_subproc_vec_env_steps():
+    pytest.importorskip("stable_baselines3", reason="needs the rl extra")
     from stable_baselines3.common.vec_env import SubprocVecEnv
 
     vec = SubprocVecEnv([lambda: make("DLRHit/FingerReach-v0") for _ in range(2)])
@@ -331,3 +357,39 @@ def test_runaway_object_truncates_the_episode():
     u.data.qpos[u._qadr + 2] -= 50.0  # fallen far below the table
     _, reward, _, trunc, _ = env.step(np.zeros(env.action_space.shape))
     assert not trunc and reward >= -10.0 * u.lost_distance - 1e-9 - max(0.0, u._step_peak - u.force_limit)
+
+
+def test_finger_press_default_camera_shows_the_fingertip_at_the_wall():
+    """Segmentation of the default view: the fingertip pressing the wall is not hidden behind it."""
+    import mujoco
+
+    from dlrhit_gym.envs.scripted import scripted_policy
+
+    env = gym.make("DLRHit/FingerPress-v0", disable_env_checker=True)
+    act = scripted_policy(env)
+    obs, _ = env.reset(seed=0)
+    act.reset()
+    for _ in range(30):
+        obs, *_ = env.step(act(obs))
+    u = env.unwrapped
+    assert np.linalg.norm(u.true_tip_forces()) > 0.5, "the scripted press does not touch the wall"
+    m, wall, tip = u.model, u.model.geom("surface").id, u.hand.index.tip_geom[0]
+    renderer = mujoco.Renderer(m, 120, 160)
+    renderer.enable_segmentation_rendering()
+    camera = u._camera()
+
+    def pixels(geom, hide_wall):
+        opt = mujoco.MjvOption()
+        if hide_wall:
+            m.geom_group[wall] = 5
+            opt.geomgroup[5] = 0
+        renderer.update_scene(u.data, camera=camera, scene_option=opt)
+        seg = renderer.render()
+        m.geom_group[wall] = 0
+        return int(np.sum((seg[..., 0] == geom) & (seg[..., 1] == mujoco.mjtObj.mjOBJ_GEOM)))
+
+    alone = pixels(tip, hide_wall=True)
+    assert alone > 100, "the fingertip is not in the default view"
+    assert pixels(tip, hide_wall=False) > 0.8 * alone  # at most 20 % of it behind the wall
+    assert pixels(wall, hide_wall=False) > 100  # and the wall is in view too
+    renderer.close()

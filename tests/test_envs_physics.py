@@ -209,6 +209,7 @@ def test_hand_reach_goals_are_collision_free_and_reward_is_vectorised():
 
 
 def test_her_trains_on_hand_reach():
+    pytest.importorskip("stable_baselines3", reason="needs the rl extra")
     from stable_baselines3 import SAC, HerReplayBuffer
 
     env = make("DLRHit/HandReach-v0", max_episode_steps=5)

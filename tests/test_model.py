@@ -98,3 +98,72 @@ def test_reset_is_a_rest_state():
             lo, hi = hand.model.joint(f"{hand.fingers[f]}_{name}").range
             assert lo + np.deg2rad(4) < q[f, j] < hi - np.deg2rad(4)
     assert hand.data.ncon == 0  # no finger touches another or the palm
+
+
+# ---------------------------------------------------------------- contacts (no mixing of two geoms' parameters)
+def _contact_arrays(m: mujoco.MjModel) -> dict[str, np.ndarray]:
+    return {
+        k: getattr(m, k).copy() for k in ("geom_priority", "geom_condim", "geom_solref", "geom_solimp", "geom_friction")
+    }
+
+
+@pytest.mark.parametrize("scene", ["wall", "table"])
+def test_contact_parameters_have_one_source(scene):
+    """The shipped XML alone and a Hand's model carry the same contact parameters: those of params.py."""
+    with resources.as_file(resources.files("dlrhit_gym.assets") / f"scene_{scene}.xml") as path:
+        raw = mujoco.MjModel.from_xml_path(str(path))
+    hand = load_model(scene, FINGERS, HandParams())
+    for k, v in _contact_arrays(raw).items():
+        np.testing.assert_array_equal(getattr(hand, k), v, err_msg=k)
+    c = HandParams().contact
+    s = raw.geom("surface").id
+    np.testing.assert_array_equal(raw.geom_solref[s], c.surface.solref)
+    assert raw.geom_priority[s] > raw.geom_priority[raw.geom("index_tip").id]
+
+
+def _touching(m, d, geom, other):
+    return [k for k in range(d.ncon) if {d.contact.geom1[k], d.contact.geom2[k]} == {geom, other}]
+
+
+def _assert_contact_is(c, spec):
+    np.testing.assert_array_equal(c.solref, spec.solref)
+    np.testing.assert_array_equal(c.solimp, spec.solimp)
+    mu, spin, roll = spec.friction  # MuJoCo's contact friction: (slide, slide, spin, roll, roll)
+    np.testing.assert_array_equal(c.friction, (mu, mu, spin, roll, roll))
+    assert c.dim == spec.condim
+
+
+def test_simulated_contacts_carry_exactly_the_declared_parameters():
+    """MuJoCo itself is the referee: the contacts it generates use one geom's parameters whole, also when
+    the two geoms declare very different ones (an override makes them differ more)."""
+    import dataclasses
+
+    from dlrhit_gym.params import ContactParams, ContactSpec
+
+    surface = ContactSpec((0.003, 0.9), (0.96, 0.98, 0.002, 0.4, 3.0), (0.42, 0.004, 0.0002), 3)
+    params = dataclasses.replace(HandParams(), contact=dataclasses.replace(ContactParams(), surface=surface))
+    for p in (HandParams(), params):
+        hand = Hand(scene="wall", fingers=("index",), params=p, seed=0)
+        hand.set_target(hand.target - 0.015 * hand.surface.normal, stiffness=[[500, 500, 500]])  # 4 mm beyond
+        hand.run(1.0)
+        m, d = hand.model, hand.data
+        ids = _touching(m, d, hand.index.tip_geom[0], m.geom("surface").id)
+        assert ids, "the fingertip does not touch the wall"
+        for k in ids:
+            _assert_contact_is(d.contact[k], p.contact.surface)
+    # an object resting on the table and touched by a fingertip: the object's parameters, both contacts
+    hand = Hand(scene="table", fingers=("index",), seed=0)
+    m, d = hand.model, hand.data
+    obj = m.geom("object_sphere").id
+    tip = hand.index.tip_geom[0]
+    adr = m.jnt_qposadr[m.joint("object_sphere").id]
+    r = m.geom_size[obj, 0]
+    d.qpos[adr : adr + 3] = d.geom_xpos[tip] + np.array([0.0, 0.0, -(r + 0.006)])
+    d.mocap_pos[m.body("surface").mocapid[0], 2] = d.qpos[adr + 2] - r + 1e-4
+    mujoco.mj_forward(m, d)
+    c = HandParams().contact
+    for other in (tip, m.geom("surface").id):
+        ids = _touching(m, d, obj, other)
+        assert ids, f"the object does not touch {m.geom(other).name}"
+        for k in ids:
+            _assert_contact_is(d.contact[k], c.object)

@@ -1,4 +1,5 @@
-"""Baseline agents: a short smoke training of each algorithm on each task, and the shipped policies."""
+"""Baseline agents: a short smoke training of each algorithm on each task, short runs that still evaluate and
+report, PPO within its step budget, policies on the wrong task, and the shipped policies."""
 
 from __future__ import annotations
 
@@ -8,7 +9,19 @@ from importlib import resources
 import numpy as np
 import pytest
 
-from dlrhit_gym.training import ALGOS, TASKS, evaluate, load_config, train
+from dlrhit_gym.cli import main
+from dlrhit_gym.training import (
+    ALGOS,
+    TASKS,
+    baseline_path,
+    evaluate,
+    load_config,
+    ppo_rollout,
+    set_threads,
+    task_name,
+    train,
+    training_summary,
+)
 
 SMOKE = {
     "sac": {"learning_starts": 64, "batch_size": 32, "buffer_size": 2000},
@@ -16,6 +29,7 @@ SMOKE = {
 }
 
 
+@pytest.mark.rl
 @pytest.mark.parametrize("algo", ALGOS)
 @pytest.mark.parametrize("task", TASKS)
 def test_smoke_training_runs_and_saves(task, algo, tmp_path):
@@ -52,6 +66,90 @@ def test_bad_arguments():
         train("FingerReach", "ddpg")
     with pytest.raises(ValueError, match="exactly one"):
         evaluate("FingerReach")
+    with pytest.raises(ValueError, match="threads"):
+        set_threads(0)
+
+
+def test_task_names_and_ids():
+    for name in ("HandReach", "handreach", "DLRHit/HandReach-v0", "dlrhit_gym:DLRHit/HandReach-v0"):
+        assert task_name(name) == "HandReach"
+    for bad, msg in (("DLRHit/Juggle-v0", "one of FingerReach"), ("other:DLRHit/HandReach-v0", "dlrhit_gym"),
+                     ("HandReachDense", "no training config")):  # fmt: skip
+        with pytest.raises(ValueError, match=msg):
+            task_name(bad)
+
+
+@pytest.mark.rl
+def test_short_cli_run_evaluates_checkpoints_and_reports(tmp_path, capsys):
+    """A run far shorter than the config's evaluation period (5000) still evaluates five times (the last at
+    its end), checkpoints with the observation statistics, and ends with the success rate and return."""
+    out = tmp_path / "run"
+    argv = ["train", "DLRHit/FingerReach-v0", "--steps", "200", "--eval-episodes", "1", "--no-progress"]
+    assert main([*argv, "--out", str(out)]) == 0
+    lines = capsys.readouterr().out.strip().splitlines()
+    assert len(lines) <= 6 and max(map(len, lines)) < 300  # nothing enormous
+    assert "success rate" in lines[-1] and "mean return" in lines[-1] and "200 steps" in lines[-1]
+    assert np.load(out / "evaluations.npz")["timesteps"].tolist() == [40, 80, 120, 160, 200]
+    assert (out / "learning_curve.png").exists() and len((out / "learning_curve.csv").read_text().splitlines()) == 6
+    assert (out / "checkpoints" / "model_200_steps.zip").exists()
+    assert (out / "checkpoints" / "model_vecnormalize_200_steps.pkl").exists()
+    summary = training_summary(out)
+    assert summary["steps"] == 200 and summary["final_evaluation"]["timesteps"] == 200
+    res = evaluate("FingerReach", policy=out / "checkpoints" / "model_200_steps.zip", episodes=1)
+    assert res["normalization"].endswith("model_vecnormalize_200_steps.pkl")  # the checkpoint's own statistics
+
+
+@pytest.mark.rl
+def test_the_last_evaluation_and_checkpoint_are_at_the_end(tmp_path):
+    out = train(
+        "FingerPress", "sac", steps=150, out=tmp_path, eval_every=100, eval_episodes=1, progress_bar=False,
+        algo_kwargs=SMOKE["sac"], command="pytest",
+    )  # fmt: skip
+    assert np.load(out / "evaluations.npz")["timesteps"].tolist() == [100, 150]
+    assert sorted(p.name for p in (out / "checkpoints").glob("*.zip")) == ["model_100_steps.zip", "model_150_steps.zip"]
+
+
+@pytest.mark.rl
+def test_ppo_runs_exactly_the_requested_steps(tmp_path):
+    """PPO collects whole rollouts: n_steps (1000 in the config) shrinks so that 2 envs × n_steps divide 300."""
+    out = train("FingerReach", "ppo", steps=300, n_envs=2, out=tmp_path, eval_episodes=1, progress_bar=False)
+    summary = training_summary(out)
+    assert summary["steps"] == 300
+    assert any("n_steps 1000 → 150" in note for note in summary["notes"])
+    assert np.load(out / "evaluations.npz")["timesteps"][-1] == 300
+
+
+@pytest.mark.parametrize(
+    "steps, n_envs, n_steps, batch",
+    [(1200, 2, 1024, 128), (80000, 1, 1000, 125), (2000, 1, 1024, 128), (1201, 1, 1024, 128), (100, 3, 1024, 128),
+     (192, 1, 64, 32), (7, 2, 1024, 128), (60000, 4, 1000, 250)],
+)  # fmt: skip
+def test_ppo_rollout_fits_the_budget(steps, n_envs, n_steps, batch):
+    n, b = ppo_rollout(steps, n_envs, n_steps, batch)
+    rollout = n * n_envs
+    assert 2 <= n <= n_steps and 2 <= b <= batch and rollout % b == 0  # no truncated mini-batch
+    assert rollout <= max(steps, 2 * n_envs)
+    if steps % n_envs == 0 and steps // n_envs <= 2 * n_steps:
+        assert -steps % rollout < n_envs * 8  # whole rollouts end (nearly) at the budget
+    if steps % (n_steps * n_envs) == 0:
+        assert (n, b) == (n_steps, batch)  # a budget the config already divides keeps it
+
+
+@pytest.mark.rl
+def test_threads_are_set(tmp_path):
+    import torch
+
+    set_threads(1)
+    assert torch.get_num_threads() == 1
+
+
+@pytest.mark.rl
+def test_policy_of_another_task_is_a_short_clear_error():
+    with pytest.raises(ValueError) as e:
+        evaluate("FingerPress", policy=baseline_path("FingerReach"), episodes=1)
+    msg = str(e.value)
+    assert "fits DLRHit/FingerReach-v0" in msg and "shape (27,)" in msg and "shape (29,)" in msg
+    assert len(msg) < 600  # shapes, not the spaces' bound arrays
 
 
 def _shipped():
@@ -59,6 +157,7 @@ def _shipped():
     return [t for t in TASKS if (root / t / "evaluation.json").is_file()]
 
 
+@pytest.mark.rl
 @pytest.mark.parametrize("task", _shipped())
 def test_shipped_baseline_reproduces_its_recorded_success_rate(task):
     """`evaluate --baseline` on the first 20 of the recorded episodes (same seeds) agrees with the recorded

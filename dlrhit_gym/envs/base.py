@@ -385,7 +385,9 @@ class DLRHitEnv(gym.Env):
         self._camera_arg = camera
         self._renderer = None
         self._viewer = None
+        self._no_viewer = False  # "human" without a display: warned once, renders nothing
         self._unstable: str | None = None
+        self._needs_reset = True
         self._last_obs = np.zeros(self.obs_size)
         self._last_reward = 0.0
         self._steps = 0
@@ -545,6 +547,7 @@ class DLRHitEnv(gym.Env):
         hand_seed = int(rng.integers(2**63 - 1))
         self.hand.reset(seed=hand_seed, posture=self._reset_posture(rng))
         self._unstable = None
+        self._needs_reset = False
         self._steps = 0
         # initial command: hold where the hand rests, with the fixed (or initial) stiffness
         k = np.tile(self.fixed_stiffness, (self.n, 1))
@@ -566,6 +569,8 @@ class DLRHitEnv(gym.Env):
         return obs, self._info(info)
 
     def step(self, action):
+        if self._needs_reset:
+            raise gym.error.ResetNeeded("Cannot call env.step() before calling env.reset()")
         a = self._check_action(action)
         if self._unstable is not None:
             info = self._info({"is_success": False}, finite=False)
@@ -785,15 +790,20 @@ class DLRHitEnv(gym.Env):
             _add_markers(self._renderer.scene, self.render_markers())
             return self._renderer.render()
         if self._viewer is None:
+            if self._no_viewer:
+                return None
             try:
                 _check_display()
                 viewer = importlib.import_module("mujoco.viewer")
                 self._viewer = viewer.launch_passive(self.model, self.data)
             except Exception as e:  # no display, no GLFW, macOS without mjpython, ...
-                raise RuntimeError(
+                # degrade to no window (as headless Gymnasium checks and CI expect), say so once
+                self._no_viewer = True
+                gym.logger.warn(
                     f"render_mode='human' needs an interactive display for mujoco.viewer ({type(e).__name__}: {e}); "
-                    "use render_mode='rgb_array' (offscreen, e.g. MUJOCO_GL=egl) instead"
-                ) from e
+                    "rendering nothing. Use render_mode='rgb_array' (offscreen, e.g. MUJOCO_GL=egl) instead"
+                )
+                return None
             cam = self._camera()
             if isinstance(cam, mujoco.MjvCamera):
                 with self._viewer.lock():

@@ -55,7 +55,8 @@ class FingerPressEnv(DLRHitEnv):
     wall_distance = 0.011  # m, nominal pad–wall distance (the paper's Fig. 3)
     wall_shift = 0.004  # m, ± along the normal
     max_tilt = np.deg2rad(15.0)
-    camera_config = {"lookat": (0.155, 0.04, 0.135), "distance": 0.2, "azimuth": 60.0, "elevation": -15.0}
+    # side-on to the wall (whose normal is about world +x): the pad, the wall face and the contact in view
+    camera_config = {"lookat": (0.15, 0.04, 0.135), "distance": 0.15, "azimuth": 90.0, "elevation": -10.0}
 
     def _setup(self):
         self._tip_body = self.hand.index.distal_body[0]

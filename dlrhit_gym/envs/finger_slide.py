@@ -58,13 +58,13 @@ class FingerSlideEnv(DLRHitEnv):
     stroke_centre_y = (0.036, 0.044)
     max_turn = np.deg2rad(8.0)
     hover = 0.008  # m above the start point at reset
-    contact_friction = 0.5  # sliding friction of fingertip and table (MuJoCo uses the larger of the two)
+    contact_friction = 0.5  # sliding friction of the table (it sets the contact's: HandParams.contact)
     camera_config = {"lookat": (0.12, 0.04, 0.12), "distance": 0.24, "azimuth": 135.0, "elevation": -25.0}
 
     def _setup(self):
         self._objects = [self.model.body(name).id for name in ("object_sphere", "object_cylinder", "object_box")]
         m = self.model
-        m.geom_friction[[self.hand.index.tip_geom[0], m.geom("surface").id], 0] = self.contact_friction
+        m.geom_friction[m.geom("surface").id, 0] = self.contact_friction
 
     def _task_obs_components(self):
         return [

@@ -26,8 +26,9 @@ class HandGraspEnv(DLRHitEnv):
     centre x ∈ [160, 170] mm, y ∈ [8, 12] mm (midway between index and ring); the object stands on the table
     top so that its grasp height is 115 mm above the world origin: 0.3 r below a sphere's equator, 12 mm
     below the top of a cylinder or box (higher up, a wall would meet the medial links first).  Object contacts are
-    rigid (solref 4 ms, solimp 0.99–0.999) soft-finger contacts (condim 4, torsional friction 5 mm) — with
-    MuJoCo's default soft contacts a pinched object creeps out of the grasp at several mm/s.
+    rigid (solref 4 ms, solimp 0.99–0.999) soft-finger contacts (condim 4, torsional friction 5 mm), set by
+    the objects for every contact they make (``HandParams.contact.object``) — with MuJoCo's default soft
+    contacts a pinched object creeps out of the grasp at several mm/s.
 
     ========================  =============================================================================
     fingers                   all five; scene "table"
@@ -79,12 +80,6 @@ class HandGraspEnv(DLRHitEnv):
         m = self.model
         self._bodies = [m.body(f"object_{s}").id for s in OBJECTS]
         self._geoms = [m.geom(f"object_{s}").id for s in OBJECTS]
-        for g in self._geoms:  # rigid soft-finger contacts that dominate the mix with the fingertip geoms
-            m.geom_condim[g] = 4
-            m.geom_solref[g] = (0.004, 1.0)
-            m.geom_solimp[g, :3] = (0.99, 0.999, 0.001)
-            m.geom_solmix[g] = 1e3
-            m.geom_friction[g] = (1.0, 0.005, 0.0001)
         self._surface = m.geom("surface").id
         # which finger (0..4) each geom belongs to; 5 for the palm; −1 outside the hand
         self._geom_finger = np.full(m.ngeom, -1)
