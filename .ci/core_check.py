@@ -58,12 +58,13 @@ def main() -> int:
                 print(f"ok  {readme}:{line} runs")
         finally:
             os.chdir(cwd)
+        cli = str(Path(sys.executable).parent / "dlrhit-gym")  # the console script of this venv
         for cmd in (
-            ["dlrhit-gym", "identify", "--duration", "1"],
-            ["dlrhit-gym", "bench", "gains", "--quick", "--out", str(Path(tmp) / "gains")],
+            [cli, "identify", "--duration", "1"],
+            [cli, "bench", "gains", "--quick", "--no-progress", "--out", str(Path(tmp) / "gains")],
         ):
             subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL)
-            print(f"ok  {' '.join(cmd[:3])}")
+            print(f"ok  dlrhit-gym {' '.join(cmd[1:4])}")
     print(f"core check passed in {time.perf_counter() - t0:.0f} s")
     return 0
 
