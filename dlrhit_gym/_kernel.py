@@ -23,15 +23,21 @@ from .observer import ekf_update, finite_difference
 from .sensors import quantize
 
 
+def mujoco_library(files: list[str], version: str) -> str | None:
+    """Which of ``files`` (beside the bindings) is MuJoCo's C library: ``libmujoco*.so*`` or
+    ``libmujoco*.dylib``, the one of the running ``version`` first (an upgrade in place can leave an older
+    one beside it); None if there is none."""
+    libs = [f for f in files if f.startswith("libmujoco") and (".so" in f or f.endswith(".dylib"))]
+    return min(libs, key=lambda f: (version not in f, f)) if libs else None
+
+
 def _load_mujoco_library() -> None:
     """Make MuJoCo's C symbols visible to numba (the bindings ship ``libmujoco.so.*``)."""
     here = os.path.dirname(mujoco.__file__)
-    libs = [f for f in os.listdir(here) if f.startswith("libmujoco") and (".so" in f or f.endswith(".dylib"))]
-    if not libs:
+    lib = mujoco_library(os.listdir(here), mujoco.__version__)
+    if lib is None:
         raise ImportError(f"libmujoco not found beside the mujoco bindings in {here}")
-    # the library of the running bindings first: an upgrade in place can leave an older one beside it
-    libs.sort(key=lambda f: (mujoco.__version__ not in f, f))
-    llvm.load_library_permanently(os.path.join(here, libs[0]))
+    llvm.load_library_permanently(os.path.join(here, lib))
 
 
 _load_mujoco_library()

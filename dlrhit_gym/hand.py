@@ -192,7 +192,7 @@ class Hand:
         self._ekf_x, self._ekf_P = ekf_initial_state(th, fr[:, 0], fr[:, 1])
         self._theta_prev = th.copy()
         self._vel_est = np.zeros(3 * n)
-        self._tau_s = self._k_ctrl * (th - (q3 @ COUPLING.T).ravel())
+        self._tau_s = k_plant.ravel() * (th - (q3 @ COUPLING.T).ravel())  # the sensors read the plant's springs
         self._tau_m_last = self._tau_s.copy()
         self._qbar = np.array([self.chains.equilibrium(f, theta[f], self._k_ctrl[3 * f : 3 * f + 3]) for f in range(n)])
         self._gq = np.array([self.chains.holding_torque(f, DISTAL_MAP @ self._qbar[f]) for f in range(n)])

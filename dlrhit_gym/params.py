@@ -3,7 +3,8 @@
 Each value carries its provenance in a comment:
 
 * ``[S]`` stated by a primary source (Liu et al., IROS 2008; the public DH/dynamics sheet
-  "DHparamters-dynamics-HIThandII.pdf"; the seed paper in ``shared/paper``),
+  "DHparamters-dynamics-HIThandII.pdf"; the seed paper, "Cartesian Impedance Control on Five-Finger
+  Dexterous Robot Hand DLR-HIT II"),
 * ``[M]`` taken from a public model file,
 * ``[E]`` an **estimate** (no published number; swept by the gain benchmarks).
 
@@ -26,9 +27,6 @@ import numpy as np
 
 FINGERS: tuple[str, ...] = ("thumb", "index", "middle", "ring", "little")
 """Finger names in model order."""
-
-GRAVITY = 9.81  # m/s², standard gravity
-
 
 @dataclass(frozen=True)
 class FingerGeometry:

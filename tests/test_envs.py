@@ -8,7 +8,6 @@ import os
 import subprocess
 import sys
 import warnings
-from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
@@ -81,10 +80,6 @@ def test_module_prefixed_make_imports_the_package():
     assert out.stdout.strip() == "(27,)"
 
 
-_PKG_REGISTERS = "envs" in (Path(dlrhit_gym.envs.__file__).parent.parent / "__init__.py").read_text()
-
-
-@pytest.mark.skipif(not _PKG_REGISTERS, reason="dlrhit_gym/__init__.py does not import dlrhit_gym.envs yet")
 def test_package_prefixed_make_without_import():
     code = "import gymnasium as gym; gym.make('dlrhit_gym:DLRHit/HandReach-v0').reset(seed=0)"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)

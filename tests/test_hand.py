@@ -203,3 +203,28 @@ def test_larger_stiffness_presses_harder():
     f_soft = _press(300.0, 0.003)[0]
     f_stiff = _press(900.0, 0.003)[0]
     assert f_stiff > 1.8 * f_soft
+
+
+def test_reset_reading_of_the_torque_sensors_is_the_plant_spring_torque():
+    """With a plant whose springs differ from the controller's model (as ``randomize=True`` draws them),
+    the first torque-sensor reading is K_plant (θ − L q), MuJoCo's own spring torque −K · tendon length."""
+    hand = Hand(scene="free", fingers=("index",), seed=0, perfect_sensors=True)
+    m, d, ix = hand.model, hand.data, hand.index
+    m.tendon_stiffness[ix.tendon] *= np.array([[1.2, 0.8, 1.1]])
+    hand.reset()
+    spring = -m.tendon_stiffness[ix.tendon] * d.ten_length[ix.tendon]
+    np.testing.assert_allclose(hand.joint_torques(), spring, rtol=1e-9, atol=1e-12)
+    hand.run(0.0002)  # one tick: the sensors read the same springs
+    np.testing.assert_allclose(
+        hand.joint_torques(), -m.tendon_stiffness[ix.tendon] * d.ten_length[ix.tendon], rtol=0.02
+    )
+
+
+def test_the_kernel_loads_the_mujoco_library_of_the_running_bindings():
+    from dlrhit_gym._kernel import mujoco_library
+
+    files = ["README.dylib", "__init__.py", "libmujoco.so.4.0.1", "libmujoco.so.4.1.0", "_structs.so"]
+    assert mujoco_library(files, "4.1.0") == "libmujoco.so.4.1.0"  # not the stale 4.0.1, not README.dylib
+    assert mujoco_library(["libmujoco.4.1.0.dylib", "x.dylib"], "4.1.0") == "libmujoco.4.1.0.dylib"
+    assert mujoco_library(["libmujoco.so.4.0.1"], "4.1.0") == "libmujoco.so.4.0.1"
+    assert mujoco_library(["_structs.so"], "4.1.0") is None

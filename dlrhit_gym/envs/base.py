@@ -81,7 +81,7 @@ import numpy as np
 from gymnasium import spaces
 
 from ..hand import Hand, SimulationUnstable
-from ..kinematics import L_INV, joint_compliance
+from ..kinematics import L_INV
 from ..params import COUPLING, DISTAL_MAP, HandParams
 from ..stability import StabilityWarning
 
@@ -324,7 +324,6 @@ class DLRHitEnv(gym.Env):
         self.box_lo, self.box_hi = self.target_box()
         self.q_lo, self.q_hi = joint_limits(params)
         self.torque_limit = np.asarray(params.drive.torque_limit, float)
-        self._compliance = np.array([joint_compliance(params.drive.stiffness)] * self.hand.n)
         self._tip_length = params.geometry.distal_length
         self._tip_radius = params.geometry.tip_radius
         self._setup()  # may adjust the task's nominal model (e.g. contact friction) before the snapshot
