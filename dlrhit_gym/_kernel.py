@@ -9,6 +9,7 @@ its own module (:mod:`kinematics`, :mod:`observer`, :mod:`impedance`, :mod:`fric
 from __future__ import annotations
 
 import os
+from typing import NamedTuple
 
 import llvmlite.binding as llvm
 import mujoco
@@ -49,86 +50,120 @@ VELOCITY_LIMIT = 1e3  # rad/s or m/s: beyond this on any dof the simulation is d
 # object falls at most g · 3.6 s ≈ 35 m/s in the longest episode; a hand joint never legitimately nears it)
 
 
-@njit(cache=True)
-def run_ticks(
-    n_ticks,
-    n_sub,
-    dt,
-    mp,
-    dp,
-    qpos,
-    qvel,
-    ctrl,
-    xfrc,
-    site_xpos,
-    xipos,
-    motor_qpos,
-    link_qpos,
-    motor_dof,
-    actuator,
-    tip_site,
-    distal_body,
-    base_pos,
-    base_rot,
-    off,
-    axes,
-    com,
-    mass,
-    inertia,
-    tip,
-    gravity,
-    L,
-    L_inv,
-    compliance,
-    b_motor,
-    b_scaled,
-    ctrl_lo,
-    ctrl_hi,
-    eps,
-    k_plant,
-    enc_res,
-    noise,
-    use_ekf,
-    ekf_x,
-    ekf_P,
-    q_proc,
-    r_meas,
-    band,
-    theta_prev,
-    fric_fixed,
-    friction_on,
-    mode,
-    xd_cmd,
-    K_cmd,
-    xi_cmd,
-    xd,
-    Kx,
-    xi,
-    alpha,
-    max_step,
-    qbar,
-    gq,
-    eig_warm,
-    pos_cmd,
-    kp,
-    kd,
-    torque_cmd,
-    ext_force,
-    ext_on,
-    vel_est,
-    tau_m_last,
-    tau_s_meas,
-    x_theta,
-    log_every,
-    log_motor,
-    log_finger,
-):
-    """Advance ``n_ticks`` control ticks of ``n_sub`` physics steps each; returns (status, ticks done).
+class Plant(NamedTuple):
+    """The MuJoCo side: model and data addresses (for ``mj_step``), views of ``MjData`` arrays, where each
+    finger lives (:class:`~dlrhit_gym.model.HandIndex`), the true spring stiffnesses and the torque limits."""
 
-    Arrays are per finger ``(n, ...)`` or per motor ``(3n, ...)`` (motor ``3 f + m``); state arrays
-    (EKF, filters, q̄ and g(S q̄) warm starts, last torques) are updated in place so consecutive calls continue.
+    model_address: int
+    data_address: int
+    n_sub: int  # physics steps per control tick
+    qpos: np.ndarray
+    qvel: np.ndarray
+    ctrl: np.ndarray
+    xfrc_applied: np.ndarray
+    site_xpos: np.ndarray
+    xipos: np.ndarray
+    motor_qpos: np.ndarray  # (n,3)
+    link_qpos: np.ndarray  # (n,4)
+    motor_dof: np.ndarray  # (n,3)
+    actuator: np.ndarray  # (n,3)
+    tip_site: np.ndarray  # (n,)
+    distal_body: np.ndarray  # (n,)
+    spring_stiffness: np.ndarray  # (3n,) the plant's K (the torque sensors measure these springs)
+    ctrl_lo: np.ndarray  # (3n,)
+    ctrl_hi: np.ndarray  # (3n,)
+
+
+class Constants(NamedTuple):
+    """What the controller knows and how it is tuned, fixed over one ``run``."""
+
+    dt: float  # s, one control tick
+    L: np.ndarray  # coupling (3)
+    L_inv: np.ndarray
+    compliance: np.ndarray  # (n,3,3) (LᵀKL)⁻¹ of the controller's springs
+    b_motor: np.ndarray  # (3n,) B
+    b_scaled: np.ndarray  # (3n,) B_θ of the torque loop (7)–(9)
+    singularity_damping: float  # ε̄ of Λ = (J M̄⁻¹ Jᵀ + ε̄ I)⁻¹
+    encoder_resolution: float  # rad per count (0: no quantization)
+    use_ekf: bool
+    q_proc: np.ndarray  # (5,) EKF process noise
+    r_meas: np.ndarray  # (2,) EKF measurement noise
+    sign_band: float  # rad/s, the smoothed sign (36)
+    fric_fixed: np.ndarray  # (3n,2) b, c of the compensation without the EKF
+    friction_on: bool
+    alpha: float  # first-order command filter gain per tick
+    max_step: float  # m per tick, the rate limit on x_d
+
+
+class Command(NamedTuple):
+    """The commands of the current mode (arrays (n,3) unless noted) and an external fingertip force."""
+
+    mode: int  # MODE_*
+    xd: np.ndarray  # impedance: x_d [m]
+    K: np.ndarray  # (n,3,3) K_x [N/m]
+    xi: np.ndarray  # ξ
+    position: np.ndarray  # joint position: θ_d [rad]
+    kp: np.ndarray
+    kd: np.ndarray
+    torque: np.ndarray  # motor torque: τ_m [N·m]
+    ext_force: np.ndarray  # [N] at the fingertip pads
+    ext_on: bool
+
+
+class State(NamedTuple):
+    """The controller's state, updated in place so that consecutive runs continue."""
+
+    ekf_x: np.ndarray  # (3n,5) θ, θ̇, τ, b, c
+    ekf_P: np.ndarray  # (3n,5,5)
+    theta_prev: np.ndarray  # (3n,) last encoder readings
+    xd: np.ndarray  # (n,3) filtered x_d
+    Kx: np.ndarray  # (n,3,3) filtered K_x
+    xi: np.ndarray  # (n,3) filtered ξ
+    qbar: np.ndarray  # (n,3) q̄(θ), warm start
+    gq: np.ndarray  # (n,4) g(S q̄), warm start
+    eig_warm: np.ndarray  # (n,3,3) damping-design eigenvectors, warm start
+    vel_est: np.ndarray  # (3n,) observer velocities
+    tau_m_last: np.ndarray  # (3n,) last motor torques
+    tau_s: np.ndarray  # (3n,) last torque-sensor readings
+    x_theta: np.ndarray  # (n,3) x(q̄(θ))
+
+
+MOTOR_LOG = (
+    "velocity",
+    "velocity_estimate",
+    "viscous_estimate",
+    "coulomb_estimate",
+    "motor_torque",
+    "joint_torque",
+    "encoder",
+)
+"""Columns of :attr:`Log.motor`, per motor and tick."""
+FINGER_LOG = ("tip", "tip_theta", "target")
+"""Rows of :attr:`Log.finger`, per finger and tick (each a 3-vector)."""
+LOG_VELOCITY, LOG_VELOCITY_ESTIMATE, LOG_VISCOUS, LOG_COULOMB, LOG_MOTOR_TORQUE, LOG_JOINT_TORQUE, LOG_ENCODER = range(
+    7
+)
+LOG_TIP, LOG_TIP_THETA, LOG_TARGET = range(3)
+
+
+class Log(NamedTuple):
+    """Per-tick record (``every`` > 0: one row per tick; 0: none)."""
+
+    every: int
+    motor: np.ndarray  # (T, 3n, len(MOTOR_LOG))
+    finger: np.ndarray  # (T, n, len(FINGER_LOG), 3)
+
+
+@njit(cache=True)
+def run_ticks(n_ticks, noise, plant, ch, const, cmd, st, log):
+    """Advance ``n_ticks`` control ticks of ``plant.n_sub`` physics steps each; returns (status, ticks done).
+
+    ``noise`` (n_ticks, 3n): torque-sensor noise; ``plant`` :class:`Plant`, ``ch`` the controller's
+    :class:`~dlrhit_gym.kinematics.ChainArrays`, ``const`` :class:`Constants`, ``cmd`` :class:`Command`,
+    ``st`` :class:`State` (updated in place), ``log`` :class:`Log`.  Arrays are per finger ``(n, ...)`` or
+    per motor ``(3n, ...)`` (motor ``3 f + m``).
     """
-    n = motor_qpos.shape[0]
+    n = plant.motor_qpos.shape[0]
     nm = 3 * n
     theta_meas = np.empty(nm)
     tau_drive = np.empty(nm)
@@ -159,125 +194,141 @@ def run_ticks(
         for f in range(n):
             for m in range(3):
                 i = 3 * f + m
-                th = qpos[motor_qpos[f, m]]
+                th = plant.qpos[plant.motor_qpos[f, m]]
                 lq = 0.0
                 for c in range(3):
-                    lq += L[m, c] * qpos[link_qpos[f, c]]
-                tau_s_meas[i] = k_plant[i] * (th - lq) + noise[t, i]
-                theta_meas[i] = quantize(th, enc_res)
-                tau_drive[i] = tau_m_last[i] - tau_s_meas[i]
+                    lq += const.L[m, c] * plant.qpos[plant.link_qpos[f, c]]
+                st.tau_s[i] = plant.spring_stiffness[i] * (th - lq) + noise[t, i]
+                theta_meas[i] = quantize(th, const.encoder_resolution)
+                tau_drive[i] = st.tau_m_last[i] - st.tau_s[i]
         # --- observer (31)–(37) or finite differences
-        if use_ekf:
-            ekf_update(ekf_x, ekf_P, theta_meas, tau_drive, b_motor, dt, q_proc, r_meas, band)
+        if const.use_ekf:
+            ekf_update(
+                st.ekf_x,
+                st.ekf_P,
+                theta_meas,
+                tau_drive,
+                const.b_motor,
+                const.dt,
+                const.q_proc,
+                const.r_meas,
+                const.sign_band,
+            )
             for i in range(nm):
-                vel_est[i] = ekf_x[i, 1]
+                st.vel_est[i] = st.ekf_x[i, 1]
         else:
-            finite_difference(theta_meas, theta_prev, dt, vel_est)
-        theta_prev[:] = theta_meas
+            finite_difference(theta_meas, st.theta_prev, const.dt, st.vel_est)
+        st.theta_prev[:] = theta_meas
         for i in range(nm):
-            if friction_on:
-                if use_ekf:
-                    b, c = ekf_x[i, 3], ekf_x[i, 4]
+            if const.friction_on:
+                if const.use_ekf:
+                    b, c = st.ekf_x[i, 3], st.ekf_x[i, 4]
                 else:
-                    b, c = fric_fixed[i, 0], fric_fixed[i, 1]
-                fric[i] = friction_torque(vel_est[i], b, c, band)
+                    b, c = const.fric_fixed[i, 0], const.fric_fixed[i, 1]
+                fric[i] = friction_torque(st.vel_est[i], b, c, const.sign_band)
             else:
                 fric[i] = 0.0
         # --- command filters: first order on x_d (rate limited), K_x and ξ
         for f in range(n):
             for k in range(3):
-                step = alpha * (xd_cmd[f, k] - xd[f, k])
-                xd[f, k] += min(max(step, -max_step), max_step)
-                xi[f, k] += alpha * (xi_cmd[f, k] - xi[f, k])
+                step = const.alpha * (cmd.xd[f, k] - st.xd[f, k])
+                st.xd[f, k] += min(max(step, -const.max_step), const.max_step)
+                st.xi[f, k] += const.alpha * (cmd.xi[f, k] - st.xi[f, k])
                 for j in range(3):
-                    Kx[f, k, j] += alpha * (K_cmd[f, k, j] - Kx[f, k, j])
+                    st.Kx[f, k, j] += const.alpha * (cmd.K[f, k, j] - st.Kx[f, k, j])
         # --- controller per finger
         for f in range(n):
             th3 = theta_meas[3 * f : 3 * f + 3]
-            v3 = vel_est[3 * f : 3 * f + 3]
-            if mode == MODE_MOTOR_TORQUE:
+            v3 = st.vel_est[3 * f : 3 * f + 3]
+            if cmd.mode == MODE_MOTOR_TORQUE:
                 for m in range(3):
-                    tm[m] = torque_cmd[f, m]
+                    tm[m] = cmd.torque[f, m]
             else:
                 # q̄(θ): one warm-started fixed-point step per tick, then kinematics and statics there
-                gravity_equilibrium_step(th3, gq[f], compliance[f], L_inv, qbar[f])
-                fold_distal(qbar[f], q4)
-                finger_fk(q4, base_pos[f], base_rot[f], off[f], axes[f], com[f], tip[f], R, P, A, C, x)
-                link_dynamics(mass[f], inertia[f], gravity, R, A, P, C, Jc, IA, gq[f], M4, mode == MODE_IMPEDANCE)
-                g3[0], g3[1], g3[2] = gq[f, 0], gq[f, 1], gq[f, 2] + gq[f, 3]
-                matTvec(L_inv, g3, g_bar)  # ḡ(θ) = L⁻ᵀ Sᵀ g(S q̄) in motor coordinates
-                x_theta[f] = x
-                if mode == MODE_IMPEDANCE:
+                gravity_equilibrium_step(th3, st.gq[f], const.compliance[f], const.L_inv, st.qbar[f])
+                fold_distal(st.qbar[f], q4)
+                finger_fk(
+                    q4, ch.base_pos[f], ch.base_rot[f], ch.off[f], ch.axes[f], ch.com[f], ch.tip[f], R, P, A, C, x
+                )
+                link_dynamics(
+                    ch.mass[f], ch.inertia[f], ch.gravity, R, A, P, C, Jc, IA, st.gq[f], M4, cmd.mode == MODE_IMPEDANCE
+                )
+                g3[0], g3[1], g3[2] = st.gq[f, 0], st.gq[f, 1], st.gq[f, 2] + st.gq[f, 3]
+                matTvec(const.L_inv, g3, g_bar)  # ḡ(θ) = L⁻ᵀ Sᵀ g(S q̄) in motor coordinates
+                st.x_theta[f] = x
+                if cmd.mode == MODE_IMPEDANCE:
                     point_jacobian(x, 2, A, P, J4)
                     for r in range(3):  # J3 = J4 S
                         J3[r, 0], J3[r, 1], J3[r, 2] = J4[r, 0], J4[r, 1], J4[r, 2] + J4[r, 3]
-                    matmul(J3, L_inv, Jth)  # J_x(θ) = ∂x/∂θ
+                    matmul(J3, const.L_inv, Jth)  # J_x(θ) = ∂x/∂θ
                     # M̄ = Sᵀ M S + Lᵀ B_θ L: link inertia plus the scaled motor inertia, joint coordinates
                     for a in range(3):
                         for bb in range(3):
                             acc = 0.0
                             for k in range(3):
-                                acc += L[k, a] * b_scaled[3 * f + k] * L[k, bb]
+                                acc += const.L[k, a] * const.b_scaled[3 * f + k] * const.L[k, bb]
                             M3[a, bb] = acc
                     for a in range(4):
                         for bb in range(4):
                             M3[min(a, 2), min(bb, 2)] += M4[a, bb]
-                    cartesian_inertia(J3, M3, eps, Lam, work)
-                    double_diagonalization(Lam, Kx[f], xi[f], D, work, eig_warm[f])
-                    impedance_torque(Jth, x, xd[f], Kx[f], D, v3, g_bar, u)
+                    cartesian_inertia(J3, M3, const.singularity_damping, Lam, work)
+                    double_diagonalization(Lam, st.Kx[f], st.xi[f], D, work, st.eig_warm[f])
+                    impedance_torque(Jth, x, st.xd[f], st.Kx[f], D, v3, g_bar, u)
                 else:  # MODE_JOINT_POSITION: PD on motor positions with gravity compensation
                     for m in range(3):
-                        u[m] = kp[f, m] * (pos_cmd[f, m] - th3[m]) - kd[f, m] * v3[m] + g_bar[m]
+                        u[m] = cmd.kp[f, m] * (cmd.position[f, m] - th3[m]) - cmd.kd[f, m] * v3[m] + g_bar[m]
                 torque_loop(
                     u,
-                    tau_s_meas[3 * f : 3 * f + 3],
-                    b_motor[3 * f : 3 * f + 3],
-                    b_scaled[3 * f : 3 * f + 3],
+                    st.tau_s[3 * f : 3 * f + 3],
+                    const.b_motor[3 * f : 3 * f + 3],
+                    const.b_scaled[3 * f : 3 * f + 3],
                     fric[3 * f : 3 * f + 3],
                     tm,
                 )
             for m in range(3):
                 i = 3 * f + m
-                val = min(max(tm[m], ctrl_lo[i]), ctrl_hi[i])
-                tau_m_last[i] = val
-                ctrl[actuator[f, m]] = val
+                val = min(max(tm[m], plant.ctrl_lo[i]), plant.ctrl_hi[i])
+                st.tau_m_last[i] = val
+                plant.ctrl[plant.actuator[f, m]] = val
         # --- external force at the fingertip pads (moment arm from the last forward pass)
-        if ext_on:
+        if cmd.ext_on:
             for f in range(n):
-                b = distal_body[f]
-                s = tip_site[f]
-                F = ext_force[f]
-                r = site_xpos[s] - xipos[b]
-                xfrc[b, 0] = F[0]
-                xfrc[b, 1] = F[1]
-                xfrc[b, 2] = F[2]
-                xfrc[b, 3] = r[1] * F[2] - r[2] * F[1]
-                xfrc[b, 4] = r[2] * F[0] - r[0] * F[2]
-                xfrc[b, 5] = r[0] * F[1] - r[1] * F[0]
+                b = plant.distal_body[f]
+                s = plant.tip_site[f]
+                F = cmd.ext_force[f]
+                r = plant.site_xpos[s] - plant.xipos[b]
+                plant.xfrc_applied[b, 0] = F[0]
+                plant.xfrc_applied[b, 1] = F[1]
+                plant.xfrc_applied[b, 2] = F[2]
+                plant.xfrc_applied[b, 3] = r[1] * F[2] - r[2] * F[1]
+                plant.xfrc_applied[b, 4] = r[2] * F[0] - r[0] * F[2]
+                plant.xfrc_applied[b, 5] = r[0] * F[1] - r[1] * F[0]
         # --- record the tick: sensor values, commands and the true state they were computed from
-        if log_every > 0 and t % log_every == 0 and n_log < log_motor.shape[0]:
+        if log.every > 0 and t % log.every == 0 and n_log < log.motor.shape[0]:
             for f in range(n):
                 for m in range(3):
                     i = 3 * f + m
-                    log_motor[n_log, i, 0] = qvel[motor_dof[f, m]]
-                    log_motor[n_log, i, 1] = vel_est[i]
-                    log_motor[n_log, i, 2] = ekf_x[i, 3] if use_ekf else fric_fixed[i, 0]
-                    log_motor[n_log, i, 3] = ekf_x[i, 4] if use_ekf else fric_fixed[i, 1]
-                    log_motor[n_log, i, 4] = tau_m_last[i]
-                    log_motor[n_log, i, 5] = tau_s_meas[i]
-                    log_motor[n_log, i, 6] = theta_meas[i]
+                    log.motor[n_log, i, LOG_VELOCITY] = plant.qvel[plant.motor_dof[f, m]]
+                    log.motor[n_log, i, LOG_VELOCITY_ESTIMATE] = st.vel_est[i]
+                    log.motor[n_log, i, LOG_VISCOUS] = st.ekf_x[i, 3] if const.use_ekf else const.fric_fixed[i, 0]
+                    log.motor[n_log, i, LOG_COULOMB] = st.ekf_x[i, 4] if const.use_ekf else const.fric_fixed[i, 1]
+                    log.motor[n_log, i, LOG_MOTOR_TORQUE] = st.tau_m_last[i]
+                    log.motor[n_log, i, LOG_JOINT_TORQUE] = st.tau_s[i]
+                    log.motor[n_log, i, LOG_ENCODER] = theta_meas[i]
                 for k in range(4):  # true fingertip from the true link joints (site_xpos lags a step)
-                    q4[k] = qpos[link_qpos[f, k]]
-                finger_fk(q4, base_pos[f], base_rot[f], off[f], axes[f], com[f], tip[f], R, P, A, C, x)
+                    q4[k] = plant.qpos[plant.link_qpos[f, k]]
+                finger_fk(
+                    q4, ch.base_pos[f], ch.base_rot[f], ch.off[f], ch.axes[f], ch.com[f], ch.tip[f], R, P, A, C, x
+                )
                 for k in range(3):
-                    log_finger[n_log, f, 0, k] = x[k]
-                    log_finger[n_log, f, 1, k] = x_theta[f, k]
-                    log_finger[n_log, f, 2, k] = xd[f, k]
+                    log.finger[n_log, f, LOG_TIP, k] = x[k]
+                    log.finger[n_log, f, LOG_TIP_THETA, k] = st.x_theta[f, k]
+                    log.finger[n_log, f, LOG_TARGET, k] = st.xd[f, k]
             n_log += 1
-        for _ in range(n_sub):
-            mj_step(mp, dp)
+        for _ in range(plant.n_sub):
+            mj_step(plant.model_address, plant.data_address)
         # --- instability: a non-finite or runaway velocity on any dof (hand or free object) ends the run
-        for v in qvel:
+        for v in plant.qvel:
             if not np.isfinite(v) or abs(v) > VELOCITY_LIMIT:
                 return STATUS_UNSTABLE, t + 1
     return STATUS_OK, n_ticks

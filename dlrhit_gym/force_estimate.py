@@ -21,30 +21,13 @@ _ITERATIONS = 3  # fixed-point steps of q̄(θ) from q = L⁻¹θ; each contract
 
 
 @njit(cache=True)
-def force_estimates(
-    theta,
-    tau_s,
-    normals,
-    tip_length,
-    tip_radius,
-    base_pos,
-    base_rot,
-    off,
-    axes,
-    com,
-    mass,
-    inertia,
-    tip,
-    gravity,
-    compliance,
-    L_inv,
-    out,
-):
+def force_estimates(theta, tau_s, normals, tip_length, tip_radius, ch, compliance, L_inv, out):
     """Estimated contact force (n,3) [N, world, on the finger] into ``out``.
 
     ``theta``, ``tau_s`` (n,3): encoder and torque-sensor readings.  ``normals`` (n,3): where a row is zero
     the force is taken to act at the pad point (as the Hand's estimate); otherwise at the point of the
-    fingertip capsule (``tip_length``, ``tip_radius``) lowest along that unit normal.
+    fingertip capsule (``tip_length``, ``tip_radius``) lowest along that unit normal.  ``ch``: the
+    controller's :class:`~dlrhit_gym.kinematics.ChainArrays`.
     """
     n = theta.shape[0]
     R = np.empty((3, 3, 3))
@@ -70,8 +53,8 @@ def force_estimates(
             qbar[i] = L_inv[i, 0] * theta[f, 0] + L_inv[i, 1] * theta[f, 1] + L_inv[i, 2] * theta[f, 2]
         for it in range(_ITERATIONS + 1):
             fold_distal(qbar, q4)
-            finger_fk(q4, base_pos[f], base_rot[f], off[f], axes[f], com[f], tip[f], R, P, A, C, x)
-            link_dynamics(mass[f], inertia[f], gravity, R, A, P, C, Jc, IA, g4, M4, False)
+            finger_fk(q4, ch.base_pos[f], ch.base_rot[f], ch.off[f], ch.axes[f], ch.com[f], ch.tip[f], R, P, A, C, x)
+            link_dynamics(ch.mass[f], ch.inertia[f], ch.gravity, R, A, P, C, Jc, IA, g4, M4, False)
             if it < _ITERATIONS:
                 gravity_equilibrium_step(theta[f], g4, compliance[f], L_inv, qbar)
         nrm = normals[f]

@@ -327,17 +327,11 @@ class Hand:
         tc = c.target_time_constant
         alpha = 1.0 if tc <= 0 else self.dt / (tc + self.dt)
         n_log = n_ticks if record else 0
-        log_motor = np.zeros((n_log, 3 * self.n, 7))
-        log_finger = np.zeros((n_log, self.n, 3, 3))
-        k_plant = m.tendon_stiffness[ix.tendon].ravel()
         lo, hi = m.actuator_ctrlrange[ix.actuator.ravel()].T
-        t0 = d.time
-        status, done = _kernel.run_ticks(
-            n_ticks,
-            self.n_sub,
-            self.dt,
+        plant = _kernel.Plant(
             m._address,
             d._address,
+            self.n_sub,
             d.qpos,
             d.qvel,
             d.ctrl,
@@ -350,53 +344,62 @@ class Hand:
             ix.actuator,
             ix.tip_site,
             ix.distal_body,
-            *ch.compiled_args(),
+            np.ascontiguousarray(m.tendon_stiffness[ix.tendon].ravel()),
+            np.ascontiguousarray(lo),
+            np.ascontiguousarray(hi),
+        )
+        const = _kernel.Constants(
+            self.dt,
             COUPLING,
             L_INV,
             self._compliance,
             self._b_motor,
             c.inertia_scale * self._b_motor,
-            np.ascontiguousarray(lo),
-            np.ascontiguousarray(hi),
             c.singularity_damping,
-            np.ascontiguousarray(k_plant),
             res,
-            noise,
             self.observer == "ekf",
-            self._ekf_x,
-            self._ekf_P,
             q_proc,
             r_meas,
             o.sign_band,
-            self._theta_prev,
             self._fric_fixed,
             self.friction_compensation,
+            alpha,
+            c.max_target_rate * self.dt,
+        )
+        cmd = _kernel.Command(
             self._mode,
             self._xd_cmd,
             self._K_cmd,
             self._xi_cmd,
-            self._xd,
-            self._Kx,
-            self._xi,
-            alpha,
-            c.max_target_rate * self.dt,
-            self._qbar,
-            self._gq,
-            self._eig_warm,
             self._pos_cmd,
             self._kp,
             self._kd,
             self._torque_cmd,
             self._ext_force,
             bool(np.any(self._ext_force)),
+        )
+        state = _kernel.State(
+            self._ekf_x,
+            self._ekf_P,
+            self._theta_prev,
+            self._xd,
+            self._Kx,
+            self._xi,
+            self._qbar,
+            self._gq,
+            self._eig_warm,
             self._vel_est,
             self._tau_m_last,
             self._tau_s,
             self._x_theta,
-            1 if record else 0,
-            log_motor,
-            log_finger,
         )
+        log = _kernel.Log(
+            1 if record else 0,
+            np.zeros((n_log, 3 * self.n, len(_kernel.MOTOR_LOG))),
+            np.zeros((n_log, self.n, len(_kernel.FINGER_LOG), 3)),
+        )
+        t0 = d.time
+        status, done = _kernel.run_ticks(n_ticks, noise, plant, ch.compiled(), const, cmd, state, log)
         mujoco.mj_forward(m, d)
         if status != _kernel.STATUS_OK:
             self.unstable_reason = f"a velocity above {_kernel.VELOCITY_LIMIT:g} rad/s (m/s) or not finite"
@@ -406,10 +409,13 @@ class Hand:
             raise SimulationUnstable(self.unstable_reason)
         if not record:
             return None
-        t = t0 + self.dt * np.arange(done)
-        lm = log_motor[:done].reshape(done, self.n, 3, 7)
-        lf = log_finger[:done]
-        return Trace(t, lf[:, :, 0], lf[:, :, 1], lf[:, :, 2], *(lm[..., k] for k in range(7)))
+        motor = log.motor[:done].reshape(done, self.n, 3, len(_kernel.MOTOR_LOG))
+        finger = log.finger[:done]
+        return Trace(
+            time=t0 + self.dt * np.arange(done),
+            **{name: finger[:, :, k] for k, name in enumerate(_kernel.FINGER_LOG)},
+            **{name: motor[..., k] for k, name in enumerate(_kernel.MOTOR_LOG)},
+        )
 
     def apply_tip_force(self, force, duration: float, record: bool = False) -> Trace | None:
         """Advance ``duration`` seconds with an external force (n,3) [N] at the fingertip pads."""
@@ -492,7 +498,7 @@ class Hand:
             nrm,
             g.distal_length,
             g.tip_radius,
-            *ch.compiled_args(),
+            ch.compiled(),
             self._compliance,
             L_INV,
             np.empty((self.n, 3)),

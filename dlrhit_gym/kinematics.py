@@ -9,6 +9,7 @@ geometry.  Joint coordinates ``q3 = (abduction, flexion, middle)`` map onto the 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import mujoco
 import numpy as np
@@ -154,6 +155,20 @@ def joint_compliance(stiffness: np.ndarray) -> np.ndarray:
     return L_INV @ np.diag(1.0 / np.asarray(stiffness, float)) @ L_INV.T
 
 
+class ChainArrays(NamedTuple):
+    """:class:`FingerChains` as the compiled kernels take it (a numba named tuple)."""
+
+    base_pos: np.ndarray
+    base_rot: np.ndarray
+    off: np.ndarray
+    axes: np.ndarray
+    com: np.ndarray
+    mass: np.ndarray
+    inertia: np.ndarray
+    tip: np.ndarray
+    gravity: np.ndarray
+
+
 @dataclass(frozen=True)
 class FingerChains:
     """Kinematic and inertial constants of the selected fingers, read from a compiled model."""
@@ -203,9 +218,9 @@ class FingerChains:
         arrays = {k: np.ascontiguousarray(np.array(v, dtype=float)) for k, v in out.items()}
         return cls(gravity=np.array(model.opt.gravity, dtype=float), **arrays)
 
-    def compiled_args(self) -> tuple[np.ndarray, ...]:
-        """The constants in the order the compiled kernels take them (base_pos … gravity)."""
-        return (
+    def compiled(self) -> ChainArrays:
+        """The constants as the compiled kernels take them (one named tuple)."""
+        return ChainArrays(
             self.base_pos,
             self.base_rot,
             self.off,

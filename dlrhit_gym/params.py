@@ -28,6 +28,7 @@ import numpy as np
 FINGERS: tuple[str, ...] = ("thumb", "index", "middle", "ring", "little")
 """Finger names in model order."""
 
+
 @dataclass(frozen=True)
 class FingerGeometry:
     """Kinematics and CAD inertia of one finger module (all five modules are identical) [S]."""

@@ -228,3 +228,25 @@ def test_the_kernel_loads_the_mujoco_library_of_the_running_bindings():
     assert mujoco_library(["libmujoco.4.1.0.dylib", "x.dylib"], "4.1.0") == "libmujoco.4.1.0.dylib"
     assert mujoco_library(["libmujoco.so.4.0.1"], "4.1.0") == "libmujoco.so.4.0.1"
     assert mujoco_library(["_structs.so"], "4.1.0") is None
+
+
+def test_compiled_functions_take_few_named_arguments():
+    """State travels as a few named tuples (Plant, Constants, Command, State, Log): no compiled function
+    has more than 12 parameters, where two neighbours of one type could be swapped unnoticed."""
+    import importlib
+    import inspect
+    import pkgutil
+
+    from numba.core.registry import CPUDispatcher
+
+    import dlrhit_gym
+
+    found = {}
+    for mod in pkgutil.walk_packages(dlrhit_gym.__path__, "dlrhit_gym."):
+        if mod.name.split(".")[1] in ("agents", "assets", "benchmarks"):
+            continue
+        for name, obj in vars(importlib.import_module(mod.name)).items():
+            if isinstance(obj, CPUDispatcher) and obj.py_func.__module__ == mod.name:
+                found[f"{mod.name}.{name}"] = len(inspect.signature(obj.py_func).parameters)
+    assert "dlrhit_gym._kernel.run_ticks" in found and "dlrhit_gym.force_estimate.force_estimates" in found
+    assert {k: v for k, v in found.items() if v > 12} == {}
