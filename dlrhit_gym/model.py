@@ -1,4 +1,5 @@
-"""Loads a scene from ``assets/`` into an ``MjModel`` for a subset of fingers, and maps indices.
+"""Builds a scene's ``MjModel`` from :class:`~dlrhit_gym.params.HandParams` for a subset of fingers, and maps
+indices.
 
 The plant knows nothing of the controller: this module only writes the drive-train parameters of
 :class:`~dlrhit_gym.params.DriveParams` and the contact parameters of
@@ -9,12 +10,11 @@ motors, actuators, sites and geoms live.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from importlib import resources
 
 import mujoco
 import numpy as np
 
-from .mjcf import LINK_JOINTS, MOTORS, SCENES
+from .mjcf import LINK_JOINTS, MOTORS, SCENES, hand_xml, scene_xml
 from .params import CONTACT_PRIORITY, FINGERS, HandParams
 
 
@@ -48,11 +48,13 @@ def _remove_finger(spec: mujoco.MjSpec, f: str) -> None:
 
 
 def load_model(scene: str, fingers: tuple[str, ...], params: HandParams) -> mujoco.MjModel:
-    """Compile ``assets/scene_<scene>.xml`` with only ``fingers`` and ``params.drive`` written in."""
+    """Compile ``scene`` generated from ``params`` (:mod:`dlrhit_gym.mjcf`, the same text as ``assets/`` for
+    the default parameters) with only ``fingers``; the drive and contact parameters are then written in
+    exactly (the XML carries them to 9 digits).  Every override of ``params`` (geometry, layout, drive,
+    contacts) so reaches the plant, and the controller reads its kinematics from this model."""
     if scene not in SCENES:
         raise ValueError(f"scene must be one of {SCENES}, got {scene!r}")
-    with resources.as_file(resources.files("dlrhit_gym.assets") / f"scene_{scene}.xml") as path:
-        spec = mujoco.MjSpec.from_file(str(path))
+    spec = mujoco.MjSpec.from_string(scene_xml(scene, params), include={"hand.xml": hand_xml(params).encode()})
     for f in FINGERS:
         if f not in fingers:
             _remove_finger(spec, f)

@@ -8,10 +8,9 @@ Each value carries its provenance in a comment:
 * ``[M]`` taken from a public model file,
 * ``[E]`` an **estimate** (no published number; swept by the gain benchmarks).
 
-Geometry (kinematics, base poses, limits, inertias) is baked into ``assets/hand.xml`` by
-:mod:`dlrhit_gym.mjcf`; a test checks that the shipped file matches these numbers.  Drive-train,
-sensor and controller numbers are written into the compiled model per :class:`~dlrhit_gym.Hand`
-instance, so they can be overridden with ``dataclasses.replace``.
+Each :class:`~dlrhit_gym.Hand` builds its model from these numbers (:mod:`dlrhit_gym.mjcf`), so every one
+of them can be overridden per instance with ``dataclasses.replace`` and reaches the plant; ``assets/`` holds
+the model of the default numbers for viewers, and a test checks that it matches.
 
 Frames.  Hand base frame: ``z`` along the fingers, ``+y`` toward the thumb, ``+x`` the palmar side.
 Each finger module frame ``F`` (DH frame 0): ``x_F`` along the straight finger, ``z_F`` the abduction

@@ -388,3 +388,17 @@ def test_finger_press_default_camera_shows_the_fingertip_at_the_wall():
     assert pixels(tip, hide_wall=False) > 0.8 * alone  # at most 20 % of it behind the wall
     assert pixels(wall, hide_wall=False) > 100  # and the wall is in view too
     renderer.close()
+
+
+def test_env_defaults_come_from_the_hand_parameters():
+    """One source: the env's damping ratio and controller rate default to ``params.controller``."""
+    base = HandParams()
+    params = dataclasses.replace(
+        base, controller=dataclasses.replace(base.controller, damping_ratio=0.9, control_hz=2500.0)
+    )
+    env = gym.make("DLRHit/FingerReach-v0", params=params, disable_env_checker=True)
+    _, info = env.reset(seed=0)
+    np.testing.assert_array_equal(info["damping_ratio"], 0.9)
+    assert env.unwrapped.hand.control_hz == 2500.0 and env.unwrapped.ticks_per_step == 100
+    _, info = gym.make("DLRHit/FingerReach-v0", disable_env_checker=True).reset(seed=0)
+    np.testing.assert_array_equal(info["damping_ratio"], base.controller.damping_ratio)

@@ -167,3 +167,21 @@ def test_simulated_contacts_carry_exactly_the_declared_parameters():
         assert ids, f"the object does not touch {m.geom(other).name}"
         for k in ids:
             _assert_contact_is(d.contact[k], c.object)
+
+
+def test_geometry_overrides_reach_the_plant_and_the_controller():
+    """A longer proximal link moves the true fingertip and the controller's x(q̄(θ)) alike: plant and
+    controller are built from the same HandParams (forward kinematics of MuJoCo is the referee)."""
+    import dataclasses
+
+    base = HandParams()
+    longer = dataclasses.replace(base, geometry=dataclasses.replace(base.geometry, proximal_length=0.065))
+    tips = {}
+    for name, p in (("nominal", base), ("longer", longer)):
+        hand = Hand(scene="free", fingers=("index",), params=p, seed=0, perfect_sensors=True)
+        m = hand.model
+        assert m.body_pos[m.body("index_medial").id][0] == pytest.approx(p.geometry.proximal_length)
+        np.testing.assert_allclose(hand.controller_tip_position(), hand.tip_position(), atol=2e-4)  # spring sag
+        tips[name] = hand.tip_position()[0]
+    # same joint posture, 10 mm more link: the fingertip moves by 10 mm along the proximal link
+    assert np.linalg.norm(tips["longer"] - tips["nominal"]) == pytest.approx(0.010, rel=0.02)

@@ -201,14 +201,15 @@ class DLRHitEnv(gym.Env):
     impedance_mode : "fixed" (x_d only) | "variable_kp" (+ stiffness) | "variable" (+ damping ratio)
     target_mode : "delta" (default) | "absolute"
     policy_hz : env steps per simulated second (default 25); must divide ``control_hz``.
-    control_hz : controller rate (default 5000 Hz, the paper's 200 µs cycle); must divide 5000.
+    control_hz : controller rate (default ``params.controller.control_hz``, 5000 Hz, the paper's 200 µs
+        cycle); must divide 5000.
     friction_compensation, observer : passed to :class:`~dlrhit_gym.Hand` ("ekf" | "fd").
     sensor_noise : True (nominal), False (perfect sensors: no quantization, no noise) or a factor on the
         torque-sensor noise.
     randomize : domain randomisation per episode (see :data:`RANDOMIZATION`).
     privileged : append true fingertip positions, contact forces and task state to the observation.
     stiffness : K_x [N/m] of "fixed" mode and the initial K of the variable modes (scalar or (3,)).
-    damping_ratio : ξ when it is not part of the action (default 0.7).
+    damping_ratio : ξ when it is not part of the action (default ``params.controller.damping_ratio``, 0.7).
     stiffness_range, damping_range : [K_min, K_max] N/m and [ξ_min, ξ_max] of the action mapping.
     max_target_step : largest x_d move per step in "delta" mode [m] (default 0.005).
     max_joint_step : largest joint-target move per step in joint-position "delta" mode [rad] (0.05).
@@ -235,14 +236,14 @@ class DLRHitEnv(gym.Env):
         impedance_mode: str = "fixed",
         target_mode: str = "delta",
         policy_hz: float = 25.0,
-        control_hz: float = 5000.0,
+        control_hz: float | None = None,
         friction_compensation: bool = True,
         observer: str = "ekf",
         sensor_noise: bool | float = True,
         randomize: bool = False,
         privileged: bool = False,
         stiffness=None,
-        damping_ratio: float = 0.7,
+        damping_ratio: float | None = None,
         stiffness_range=(50.0, 2000.0),
         damping_range=(0.3, 1.5),
         max_target_step: float = 0.005,
@@ -267,7 +268,8 @@ class DLRHitEnv(gym.Env):
         self.impedance_mode = impedance_mode
         self.target_mode = target_mode
         self.policy_hz = _positive("policy_hz", policy_hz)
-        control_hz = _positive("control_hz", control_hz)
+        params = params or HandParams()
+        control_hz = _positive("control_hz", params.controller.control_hz if control_hz is None else control_hz)
         ticks = control_hz / self.policy_hz
         if abs(ticks - round(ticks)) > 1e-9:
             raise ValueError(f"policy_hz must divide control_hz={control_hz:g}, got {policy_hz}")
@@ -289,9 +291,10 @@ class DLRHitEnv(gym.Env):
         if not np.all(np.isfinite(k0)) or np.any(k0 <= 0):
             raise ValueError(f"stiffness must be positive and finite [N/m], got {stiffness!r}")
         self.fixed_stiffness = k0
-        self.fixed_damping_ratio = _positive("damping_ratio", damping_ratio)
+        self.fixed_damping_ratio = _positive(
+            "damping_ratio", params.controller.damping_ratio if damping_ratio is None else damping_ratio
+        )
 
-        params = params or HandParams()
         if isinstance(sensor_noise, (bool, np.bool_)):
             perfect = not bool(sensor_noise)
             noise_scale = 1.0
