@@ -237,9 +237,9 @@ def _run(args: argparse.Namespace) -> int:
         print_evaluation(res, as_json=args.json)
     elif args.command == "bench":
         if args.which == "gains":
-            from .benchmarks.gains import main as bench_main
+            from .bench.gains import main as bench_main
         else:
-            from .benchmarks.throughput import main as bench_main
+            from .bench.throughput import main as bench_main
         result = bench_main(args.rest)
         return result if isinstance(result, int) else 0
     return 0

@@ -1,6 +1,6 @@
 """Where the impedance controller's gains are stable: the library's knowledge of the stable region.
 
-The region was *measured*, not derived: ``dlrhit-gym bench gains`` (``benchmarks/gains.py``; results,
+The region was *measured*, not derived: ``dlrhit-gym bench gains`` (:mod:`dlrhit_gym.bench`; results,
 figures and the exact command in ``benchmarks/results/gains/``) ran the index finger in the wall scene
 over the grid K_x × ξ × B_θ/B × control rate below — a 3 mm step of x_d, six pushes and releases, x_d
 driven 4 mm into the wall — and called a setting unstable when the simulation diverged

@@ -9,7 +9,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from dlrhit_gym.benchmarks import action_space
+
+from dlrhit_gym.bench import action_space
 
 RESULTS = Path(__file__).resolve().parents[1] / "benchmarks" / "results" / "action_space"
 

@@ -386,7 +386,7 @@ def test_scripted_policies_refuse_other_controls():
 
 
 def test_env_throughput_benchmark_reports_rows():
-    from dlrhit_gym.benchmarks.env_throughput import env_throughput
+    from dlrhit_gym.bench.env_throughput import env_throughput
 
     (row,) = env_throughput(["DLRHit/FingerReach-v0"], seconds=0.2, repeats=1)
     assert row["task"] == "DLRHit/FingerReach-v0" and row["steps_per_s"] > 0 and row["ratio"] > 1.0

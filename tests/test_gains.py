@@ -10,9 +10,10 @@ import sys
 from pathlib import Path
 
 import pytest
-from dlrhit_gym.benchmarks import gains
-from dlrhit_gym.benchmarks.gains import NOMINAL, Protocol, RunConfig, measure
 
+from dlrhit_gym.bench import design, gains, report, runners
+from dlrhit_gym.bench.design import NOMINAL, RunConfig
+from dlrhit_gym.bench.protocol import Protocol, measure
 from dlrhit_gym.stability import check_gains
 
 REQUIRED = ("stiffness", "damping_ratio", "static_error_mm", "settling_time_s", "overshoot", "peak_force_n")
@@ -97,19 +98,19 @@ def test_unstable_corner_is_unstable_in_simulation_and_flagged(runs):
 
 # ---------------------------------------------------------------- the sweep
 def test_design_covers_every_factor_without_duplicates():
-    full, groups = gains.design()
+    full, groups = design.design()
     assert len(full) == len(set(full)) == len(groups)
     for f, levels in (
-        ("stiffness", gains.STIFFNESS_FULL),
-        ("damping_ratio", gains.DAMPING_FULL),
-        ("inertia_scale", gains.INERTIA_SCALES),
-        ("control_hz", gains.CONTROL_RATES),
-        ("sensor_noise", gains.NOISE_LEVELS),
+        ("stiffness", design.STIFFNESS_FULL),
+        ("damping_ratio", design.DAMPING_FULL),
+        ("inertia_scale", design.INERTIA_SCALES),
+        ("control_hz", design.CONTROL_RATES),
+        ("sensor_noise", design.NOISE_LEVELS),
         ("observer", ("ekf", "fd")),
         ("friction_compensation", (True, False)),
     ):
         assert {getattr(c, f) for c in full} == set(levels), f
-    quick, _ = gains.design(quick=True)
+    quick, _ = design.design(quick=True)
     assert len(quick) < len(full) / 5
     # the stability grid is complete
     stab = {c for c in full if "stability" in groups[c]}
@@ -126,7 +127,7 @@ def test_cli_quick_subset_writes_csv_figures_and_report(tmp_path):
     assert all(float(r["settling_time_s"]) > 0 and float(r["peak_force_n"]) > 0 for r in rows)
     assert (out / "heatmaps.png").stat().st_size > 10_000 and (out / "step_responses.png").exists()
     assert "| K_x [N/m] |" in (out / "report.md").read_text()
-    back = gains.read_csv(out / "gains.csv")
+    back = report.read_csv(out / "gains.csv")
     assert back[0]["observer"] == "ekf" and back[0]["friction_compensation"] is True
 
 
@@ -141,11 +142,11 @@ def _configs() -> list[RunConfig]:
 
 @pytest.fixture(scope="module")
 def serial() -> list[dict]:
-    return gains.run_local(_configs(), workers=1, protocol=SHORT, progress=False)
+    return runners.run_local(_configs(), workers=1, protocol=SHORT, progress=False)
 
 
 def test_parallel_workers_give_the_serial_numbers(serial):
-    parallel = gains.run_local(_configs(), workers=2, protocol=SHORT, progress=False)
+    parallel = runners.run_local(_configs(), workers=2, protocol=SHORT, progress=False)
     assert [r["stiffness"] for r in parallel] == [c.stiffness for c in _configs()]  # in the order asked
     assert all(_same(a, b) for a, b in zip(serial, parallel, strict=True))
     assert serial[2]["unstable"] and not serial[0]["unstable"]
@@ -153,7 +154,7 @@ def test_parallel_workers_give_the_serial_numbers(serial):
 
 def test_ray_local_gives_the_serial_numbers(serial):
     pytest.importorskip("ray")
-    rows = gains.run_ray(_configs(), "local", workers=2, protocol=SHORT, progress=False)
+    rows = runners.run_ray(_configs(), "local", workers=2, protocol=SHORT, progress=False)
     assert all(_same(a, b) for a, b in zip(serial, rows, strict=True))
 
 
@@ -164,6 +165,6 @@ def test_ray_missing_is_a_clear_error(monkeypatch, tmp_path, capsys):
 
 
 def test_runs_as_a_script():
-    script = Path(gains.__file__)
+    script = Path(__file__).resolve().parents[1] / "benchmarks" / "gains.py"
     res = subprocess.run([sys.executable, str(script), "--help"], capture_output=True, text=True, timeout=60)
     assert res.returncode == 0 and "--ray" in res.stdout and "--workers" in res.stdout

@@ -243,7 +243,7 @@ def test_compiled_functions_take_few_named_arguments():
 
     found = {}
     for mod in pkgutil.walk_packages(dlrhit_gym.__path__, "dlrhit_gym."):
-        if mod.name.split(".")[1] in ("agents", "assets", "benchmarks"):
+        if mod.name.split(".")[1] in ("agents", "assets"):
             continue
         for name, obj in vars(importlib.import_module(mod.name)).items():
             if isinstance(obj, CPUDispatcher) and obj.py_func.__module__ == mod.name:

@@ -100,7 +100,8 @@ def test_hand_warns_at_construction_and_in_set_target():
 
 
 def test_flagged_point_is_unstable_and_stable_point_is_stable_in_simulation():
-    from dlrhit_gym.benchmarks.gains import NOMINAL, measure
+    from dlrhit_gym.bench.design import NOMINAL
+    from dlrhit_gym.bench.protocol import measure
 
     bad, good = _flagged_and_stable_points()
     for point, unstable in ((bad, True), (good, False)):
@@ -114,7 +115,7 @@ def test_table_matches_the_committed_sweep():
     csv_path = RESULTS / "gains.csv"
     if not csv_path.exists():
         pytest.skip("no committed sweep results")
-    from dlrhit_gym.benchmarks.gains import read_csv, stability_map
+    from dlrhit_gym.bench.report import read_csv, stability_map
 
     rows = read_csv(csv_path)
     assert stability_map(rows) == stability.UNSTABLE

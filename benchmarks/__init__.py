@@ -1,1 +1,0 @@
-"""Benchmarks of dlrhit-gym (shipped as ``dlrhit_gym.benchmarks``; also runnable as scripts)."""
