@@ -154,7 +154,7 @@ class Log(NamedTuple):
     finger: np.ndarray  # (T, n, len(FINGER_LOG), 3)
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)  # releases the GIL: hands in threads step in parallel (envs.vector)
 def run_ticks(n_ticks, noise, plant, ch, const, cmd, st, log):
     """Advance ``n_ticks`` control ticks of ``plant.n_sub`` physics steps each; returns (status, ticks done).
 

@@ -112,7 +112,9 @@ def _parser() -> tuple[argparse.ArgumentParser, dict[str, argparse.ArgumentParse
         "--steps", type=_positive, default=None, help="environment steps, all envs together (default: the config's)"
     )
     tp.add_argument("--seed", type=int, default=0, help="seed of the agent and of the training envs (default: 0)")
-    tp.add_argument("--n-envs", type=_positive, default=1, help="parallel environments (subprocesses; default: 1)")
+    tp.add_argument(
+        "--n-envs", type=_positive, default=1, help="parallel environments, stepped on threads (default: 1)"
+    )
     tp.add_argument("--out", type=Path, default=None, help="output directory (default: runs/TASK-ALGO-sSEED)")
     tp.add_argument(
         "--eval-every",

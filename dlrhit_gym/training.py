@@ -163,17 +163,19 @@ def ppo_rollout(steps: int, n_envs: int, n_steps: int, batch_size: int) -> tuple
     return best, batch(best * n_envs)
 
 
-def make_vec_env(task: str, n_envs: int, seed: int, env_kwargs: dict | None = None, subprocess: bool = False):
-    """``n_envs`` monitored copies of the task (subprocesses when ``subprocess`` and ``n_envs`` > 1)."""
+def make_vec_env(task: str, n_envs: int, seed: int, env_kwargs: dict | None = None):
+    """``n_envs`` monitored copies of the task, stepped on a thread pool when ``n_envs`` > 1
+    (:class:`~dlrhit_gym.envs.sb3_vec_env.ThreadedVecEnv`: the kernels release the GIL)."""
     _require_sb3("training")
     from stable_baselines3.common.env_util import make_vec_env as sb3_make_vec_env
-    from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
+    from stable_baselines3.common.vec_env import DummyVecEnv
 
-    import dlrhit_gym.envs  # noqa: F401  (registers the ids in this process; subprocesses import it by id)
+    import dlrhit_gym.envs  # noqa: F401  (registers the ids)
+    from dlrhit_gym.envs.sb3_vec_env import ThreadedVecEnv
 
     if n_envs < 1:
         raise ValueError(f"n_envs must be >= 1, got {n_envs}")
-    vec_cls = SubprocVecEnv if subprocess and n_envs > 1 else DummyVecEnv
+    vec_cls = ThreadedVecEnv if n_envs > 1 else DummyVecEnv
     return sb3_make_vec_env(
         f"dlrhit_gym:{env_id(task)}", n_envs=n_envs, seed=seed, env_kwargs=env_kwargs or {}, vec_env_cls=vec_cls
     )
@@ -305,7 +307,7 @@ def train(
     )
     for note in notes:
         say(note)
-    env = make_vec_env(task, n_envs, seed, kwargs, subprocess=True)
+    env = make_vec_env(task, n_envs, seed, kwargs)
     eval_env = make_vec_env(task, 1, seed + 10_000, kwargs)
     if run.get("normalize_observations", False):  # running mean/std of the observations (SB3 VecNormalize)
         from stable_baselines3.common.vec_env import VecNormalize

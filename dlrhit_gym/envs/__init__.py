@@ -27,6 +27,7 @@ from __future__ import annotations
 from gymnasium.envs.registration import register, registry
 
 from .base import CONTROLS, IMPEDANCE_MODES, RANDOMIZATION, TARGET_MODES, DLRHitEnv
+from .vector import DLRHitVectorEnv, vector_entry_point
 
 ENV_IDS: dict[str, tuple[str, int, dict]] = {
     "DLRHit/FingerReach-v0": ("dlrhit_gym.envs.finger_reach:FingerReachEnv", 50, {}),
@@ -42,9 +43,15 @@ ENV_IDS: dict[str, tuple[str, int, dict]] = {
 def _register() -> None:
     for env_id, (entry_point, steps, kwargs) in ENV_IDS.items():
         if env_id not in registry:
-            register(id=env_id, entry_point=entry_point, max_episode_steps=steps, kwargs=dict(kwargs))
+            register(
+                id=env_id,
+                entry_point=entry_point,
+                vector_entry_point=vector_entry_point(env_id),
+                max_episode_steps=steps,
+                kwargs=dict(kwargs),
+            )
 
 
 _register()
 
-__all__ = ["CONTROLS", "ENV_IDS", "IMPEDANCE_MODES", "RANDOMIZATION", "TARGET_MODES", "DLRHitEnv"]
+__all__ = ["CONTROLS", "ENV_IDS", "IMPEDANCE_MODES", "RANDOMIZATION", "TARGET_MODES", "DLRHitEnv", "DLRHitVectorEnv"]

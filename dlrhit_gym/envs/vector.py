@@ -1,0 +1,153 @@
+"""A native vector env: N hands stepped in one process on a thread pool.
+
+The 5 kHz kernel (:func:`dlrhit_gym._kernel.run_ticks`) releases the GIL, so while one thread's hand runs
+its ticks and ``mj_step``\\ s, another thread's can too; only the short Python part of a step (observation,
+reward, info) takes turns.  Made by Gymnasium::
+
+    envs = gym.make_vec("DLRHit/FingerPress-v0", num_envs=4, vectorization_mode="vector_entry_point")
+
+with Gymnasium 1.x's next-step autoreset (as :class:`gymnasium.vector.SyncVectorEnv`: the step after an
+episode ends returns the reset observation, reward 0, ``terminated = truncated = False``) and the same
+observations as ``SyncVectorEnv`` for the same seeds and actions.
+:class:`~dlrhit_gym.envs.sb3_vec_env.ThreadedVecEnv` is the same thread pool behind Stable-Baselines3's
+``VecEnv`` interface; ``dlrhit-gym train --n-envs N`` uses it.
+"""
+
+from __future__ import annotations
+
+import os
+from concurrent.futures import ThreadPoolExecutor
+from copy import deepcopy
+
+import gymnasium as gym
+import numpy as np
+from gymnasium.vector.utils import batch_space, concatenate, create_empty_array
+
+
+class ThreadPool:
+    """A fixed pool that maps a function over sub-environments (index, env) and returns the results."""
+
+    def __init__(self, envs: list[gym.Env], threads: int | None = None):
+        if threads is not None and int(threads) < 1:
+            raise ValueError(f"threads must be >= 1 or None (one per CPU, at most one per env), got {threads}")
+        self.envs = envs
+        self.threads = min(len(envs), int(threads) if threads else os.cpu_count() or 1)
+        self._pool = ThreadPoolExecutor(max_workers=self.threads) if self.threads > 1 else None
+
+    def map(self, fn, indices=None) -> list:
+        indices = range(len(self.envs)) if indices is None else indices
+        if self._pool is None:
+            return [fn(i, self.envs[i]) for i in indices]
+        return list(self._pool.map(lambda i: fn(i, self.envs[i]), indices))
+
+    def close(self) -> None:
+        if self._pool is not None:
+            self._pool.shutdown(wait=True)
+            self._pool = None
+
+
+class DLRHitVectorEnv(gym.vector.VectorEnv):
+    """``num_envs`` copies of ``env_id`` (each as ``gym.make(env_id, **kwargs)`` makes it, TimeLimit
+    included) stepped on ``threads`` threads (default: one per CPU, at most one per env)."""
+
+    def __init__(self, env_id: str, num_envs: int, threads: int | None = None, copy: bool = True, **kwargs):
+        if not isinstance(num_envs, (int, np.integer)) or num_envs < 1:
+            raise ValueError(f"num_envs must be an integer >= 1, got {num_envs!r}")
+        kwargs.setdefault("disable_env_checker", True)
+        self.env_id = env_id
+        self.num_envs = int(num_envs)
+        self.copy = copy
+        envs = [gym.make(env_id, **kwargs) for _ in range(self.num_envs)]
+        self._pool = ThreadPool(envs, threads)
+        self.envs = envs
+        first = envs[0]
+        self.metadata = dict(first.metadata)
+        try:  # Gymnasium >= 1.1 names the autoreset semantics
+            from gymnasium.vector import AutoresetMode
+
+            self.metadata["autoreset_mode"] = AutoresetMode.NEXT_STEP
+        except ImportError:
+            pass
+        self.render_mode = first.render_mode
+        self.single_observation_space = first.observation_space
+        self.single_action_space = first.action_space
+        self.observation_space = batch_space(self.single_observation_space, self.num_envs)
+        self.action_space = batch_space(self.single_action_space, self.num_envs)
+        self._observations = create_empty_array(self.single_observation_space, n=self.num_envs, fn=np.zeros)
+        self._rewards = np.zeros(self.num_envs, dtype=np.float64)
+        self._terminations = np.zeros(self.num_envs, dtype=np.bool_)
+        self._truncations = np.zeros(self.num_envs, dtype=np.bool_)
+        self._autoreset = np.zeros(self.num_envs, dtype=np.bool_)
+
+    @property
+    def threads(self) -> int:
+        return self._pool.threads
+
+    def reset(self, *, seed: int | list[int | None] | None = None, options: dict | None = None):
+        if seed is None:
+            seeds = [None] * self.num_envs
+        elif isinstance(seed, (int, np.integer)):
+            seeds = [int(seed) + i for i in range(self.num_envs)]
+        else:
+            seeds = list(seed)
+            if len(seeds) != self.num_envs:
+                raise ValueError(f"seed must be None, an int or {self.num_envs} seeds, got {len(seeds)}")
+        results = self._pool.map(lambda i, env: env.reset(seed=seeds[i], options=options))
+        self._autoreset[:] = False
+        self._terminations[:] = False
+        self._truncations[:] = False
+        infos = {}
+        for i, (_, info) in enumerate(results):
+            infos = self._add_info(infos, info, i)
+        self._observations = concatenate(self.single_observation_space, [o for o, _ in results], self._observations)
+        return (deepcopy(self._observations) if self.copy else self._observations), infos
+
+    def step(self, actions):
+        actions = np.asarray(actions) if not isinstance(actions, dict) else actions
+
+        def one(i, env):
+            if self._autoreset[i]:
+                obs, info = env.reset()
+                return obs, 0.0, False, False, info
+            return env.step(actions[i])
+
+        results = self._pool.map(one)
+        infos = {}
+        for i, (_, reward, terminated, truncated, info) in enumerate(results):
+            self._rewards[i] = reward
+            self._terminations[i] = terminated
+            self._truncations[i] = truncated
+            infos = self._add_info(infos, info, i)
+        self._observations = concatenate(self.single_observation_space, [r[0] for r in results], self._observations)
+        self._autoreset = np.logical_or(self._terminations, self._truncations)
+        obs = deepcopy(self._observations) if self.copy else self._observations
+        return obs, np.copy(self._rewards), np.copy(self._terminations), np.copy(self._truncations), infos
+
+    def render(self):
+        return tuple(env.render() for env in self.envs)
+
+    def call(self, name: str, *args, **kwargs) -> tuple:
+        out = []
+        for env in self.envs:
+            attr = env.get_wrapper_attr(name)
+            out.append(attr(*args, **kwargs) if callable(attr) else attr)
+        return tuple(out)
+
+    def get_attr(self, name: str) -> tuple:
+        return self.call(name)
+
+    def close_extras(self, **kwargs) -> None:
+        self._pool.close()
+        for env in self.envs:
+            env.close()
+
+
+def vector_entry_point(env_id: str):
+    """The ``vector_entry_point`` of ``env_id`` for :func:`gymnasium.register` (``make_vec`` passes
+    ``num_envs`` and the spec's keyword arguments, ``max_episode_steps`` included)."""
+
+    def make(num_envs: int = 1, **kwargs) -> DLRHitVectorEnv:
+        return DLRHitVectorEnv(env_id, num_envs=num_envs, **kwargs)
+
+    make.__qualname__ = make.__name__ = f"make_vector_{env_id.split('/')[-1].replace('-', '_')}"
+    return make

@@ -1,0 +1,79 @@
+"""The native vector env (``gym.make_vec(..., vectorization_mode="vector_entry_point")``) and its
+Stable-Baselines3 counterpart: the same episodes as Gymnasium's SyncVectorEnv and SB3's DummyVecEnv."""
+
+from __future__ import annotations
+
+import os
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import dlrhit_gym.envs  # noqa: F401
+from dlrhit_gym.envs import DLRHitVectorEnv
+
+
+def _flat(obs):
+    return np.concatenate([obs[k] for k in sorted(obs)], -1) if isinstance(obs, dict) else obs
+
+
+@pytest.mark.parametrize("env_id", ["DLRHit/FingerPress-v0", "DLRHit/HandReach-v0"])
+def test_native_vector_env_equals_sync_vector_env_across_autoresets(env_id):
+    native = gym.make_vec(env_id, num_envs=2, vectorization_mode="vector_entry_point", max_episode_steps=3)
+    sync = gym.make_vec(env_id, num_envs=2, vectorization_mode="sync", max_episode_steps=3)
+    assert isinstance(native.unwrapped, DLRHitVectorEnv)
+    assert native.unwrapped.threads == min(2, os.cpu_count())  # one thread per env, at most one per CPU
+    assert native.observation_space == sync.observation_space and native.action_space == sync.action_space
+    a, _ = native.reset(seed=5)
+    b, _ = sync.reset(seed=5)
+    np.testing.assert_array_equal(_flat(a), _flat(b))
+    rng = np.random.default_rng(0)
+    ended = 0
+    for _ in range(8):  # two episodes of 3 steps and the autoreset steps after them
+        act = rng.uniform(-1, 1, native.action_space.shape).astype(np.float32)
+        ra, rb = native.step(act), sync.step(act)
+        for x, y in zip(ra[:4], rb[:4], strict=True):
+            np.testing.assert_array_equal(_flat(x), _flat(y))
+        assert sorted(ra[4]) == sorted(rb[4])
+        np.testing.assert_array_equal(ra[4]["is_success"], rb[4]["is_success"])
+        ended += int(np.sum(ra[3]))
+    assert ended == 4  # both envs truncated twice
+    native.close()
+    sync.close()
+
+
+def test_native_vector_env_checks_its_arguments():
+    with pytest.raises(ValueError, match="num_envs"):
+        DLRHitVectorEnv("DLRHit/FingerReach-v0", num_envs=0)
+    with pytest.raises(ValueError, match="threads"):
+        DLRHitVectorEnv("DLRHit/FingerReach-v0", num_envs=2, threads=0)
+    envs = DLRHitVectorEnv("DLRHit/FingerReach-v0", num_envs=2)
+    with pytest.raises(ValueError, match="seed"):
+        envs.reset(seed=[1, 2, 3])
+    envs.close()
+
+
+@pytest.mark.rl
+def test_threaded_sb3_vec_env_equals_dummy_vec_env():
+    from stable_baselines3.common.env_util import make_vec_env
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    from dlrhit_gym.envs.sb3_vec_env import ThreadedVecEnv
+
+    kw = {"env_kwargs": {"max_episode_steps": 3}, "n_envs": 2, "seed": 3}
+    threaded = make_vec_env("DLRHit/FingerReach-v0", vec_env_cls=ThreadedVecEnv, **kw)
+    dummy = make_vec_env("DLRHit/FingerReach-v0", vec_env_cls=DummyVecEnv, **kw)
+    np.testing.assert_array_equal(threaded.reset(), dummy.reset())
+    rng = np.random.default_rng(1)
+    for _ in range(7):
+        act = rng.uniform(-1, 1, (2, *threaded.action_space.shape)).astype(np.float32)
+        (oa, ra, da, ia), (ob, rb, db, ib) = threaded.step(act), dummy.step(act)
+        np.testing.assert_array_equal(oa, ob)
+        np.testing.assert_array_equal(ra, rb)
+        np.testing.assert_array_equal(da, db)
+        for x, y in zip(ia, ib, strict=True):
+            assert x.keys() == y.keys()
+            if "terminal_observation" in x:
+                np.testing.assert_array_equal(x["terminal_observation"], y["terminal_observation"])
+    threaded.close()
+    dummy.close()
