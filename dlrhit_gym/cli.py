@@ -224,7 +224,7 @@ def _run(args: argparse.Namespace) -> int:
         )
         print(format_training_summary(training_summary(out), out))
     elif args.command == "evaluate":
-        from .training import evaluate, print_evaluation
+        from .evaluation import evaluate, print_evaluation
 
         res = evaluate(
             args.task,

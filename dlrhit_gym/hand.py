@@ -21,6 +21,7 @@ import mujoco
 import numpy as np
 
 from . import _kernel, stability
+from .contacts import contact_forces
 from .force_estimate import force_estimates
 from .friction import FrictionParams
 from .kinematics import L_INV, FingerChains, joint_compliance
@@ -436,17 +437,7 @@ class Hand:
 
     def tip_force(self) -> np.ndarray:
         """TRUE net contact force on each fingertip (n,3), world frame [N] (acting on the finger)."""
-        m, d = self.model, self.data
-        out = np.zeros((self.n, 3))
-        f6 = np.zeros(6)
-        for k in range(d.ncon):
-            con = d.contact[k]
-            for f, g in enumerate(self.index.tip_geom):
-                if g in (con.geom1, con.geom2):
-                    mujoco.mj_contactForce(m, d, k, f6)
-                    fw = con.frame.reshape(3, 3).T @ f6[:3]  # force of geom1 on geom2, world
-                    out[f] += fw if g == con.geom2 else -fw
-        return out
+        return contact_forces(self.model, self.data, self.index.tip_geom)
 
     @property
     def time(self) -> float:

@@ -371,7 +371,7 @@ def test_finger_press_default_camera_shows_the_fingertip_at_the_wall():
     m, wall, tip = u.model, u.model.geom("surface").id, u.hand.index.tip_geom[0]
     renderer = mujoco.Renderer(m, 120, 160)
     renderer.enable_segmentation_rendering()
-    camera = u._camera()
+    camera = u._renderer.camera()
 
     def pixels(geom, hide_wall):
         opt = mujoco.MjvOption()

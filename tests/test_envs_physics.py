@@ -4,15 +4,16 @@ reset distributions are what their docstrings promise, and the scripted baseline
 from __future__ import annotations
 
 import gymnasium as gym
+import mujoco
 import numpy as np
 import pytest
 
 import dlrhit_gym.envs  # noqa: F401
 from dlrhit_gym.envs import RANDOMIZATION
-from dlrhit_gym.envs.base import solve_ik
 from dlrhit_gym.envs.scripted import POLICIES, evaluate
 from dlrhit_gym.kinematics import joint_compliance
 from dlrhit_gym.params import COUPLING, DISTAL_MAP
+from dlrhit_gym.workspace import solve_ik
 
 STATIC_ERROR = 2e-4  # m: the paper's static positioning error bound (< 0.2 mm), which the Hand reproduces
 
@@ -156,7 +157,17 @@ def test_batched_force_estimate_matches_the_hands_estimate_and_contact_forces_ma
     for _ in range(40):
         obs, *_ = env.step(policy(obs))
     assert u.data.ncon >= 2
-    np.testing.assert_allclose(u.true_tip_forces(), u.hand.tip_force(), atol=1e-9)
+    # referee: MuJoCo's mj_contactForce, contact by contact (force of geom1 on geom2 in the contact frame)
+    ref = np.zeros((u.n, 3))
+    f6 = np.zeros(6)
+    for k in range(u.data.ncon):
+        c = u.data.contact[k]
+        mujoco.mj_contactForce(u.model, u.data, k, f6)
+        fw = c.frame.reshape(3, 3).T @ f6[:3]
+        for f, g in enumerate(u.hand.index.tip_geom):
+            ref[f] += fw if g == c.geom2 else -fw if g == c.geom1 else 0.0
+    assert np.abs(ref).max() > 0.1  # fingertips are touching the object
+    np.testing.assert_allclose(u.true_tip_forces(), ref, atol=1e-9)
     est = u.force_estimates()
     # the compiled estimate solves by damped least squares (λ = 1e-6 tr JJᵀ): relative change ≲ 1e-6 cond(J)²
     np.testing.assert_allclose(est, _reference_force_estimate(u.hand), rtol=1e-3, atol=1e-4)

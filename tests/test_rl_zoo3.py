@@ -8,7 +8,8 @@ import sys
 
 import pytest
 
-from dlrhit_gym.training import evaluate, load_config
+from dlrhit_gym.evaluation import evaluate
+from dlrhit_gym.training import load_config
 from dlrhit_gym.zoo import config_path, hyperparams, stale, yaml_text
 
 

@@ -10,11 +10,11 @@ import numpy as np
 import pytest
 
 from dlrhit_gym.cli import main
+from dlrhit_gym.evaluation import evaluate
 from dlrhit_gym.training import (
     ALGOS,
     TASKS,
     baseline_path,
-    evaluate,
     load_config,
     ppo_rollout,
     set_threads,

@@ -43,7 +43,8 @@ METRICS = {
 
 def one_run(job: tuple[str, str, int, int, int, str, bool]) -> dict:
     """Train and evaluate one (task, action space, seed); returns its final metrics and learning curve."""
-    from dlrhit_gym.training import evaluate, train
+    from dlrhit_gym.evaluation import evaluate
+    from dlrhit_gym.training import train
 
     task, space, seed, steps, episodes, runs, resume = job
     run_dir = Path(runs) / f"{task}-{space.replace('/', '_')}-s{seed}"

@@ -26,7 +26,8 @@ from __future__ import annotations
 
 from gymnasium.envs.registration import register, registry
 
-from .base import CONTROLS, IMPEDANCE_MODES, RANDOMIZATION, TARGET_MODES, DLRHitEnv
+from .base import CONTROLS, IMPEDANCE_MODES, TARGET_MODES, DLRHitEnv
+from .randomization import RANDOMIZATION
 from .vector import DLRHitVectorEnv, vector_entry_point
 
 ENV_IDS: dict[str, tuple[str, int, dict]] = {

@@ -69,28 +69,25 @@ from __future__ import annotations
 
 import copy
 import dataclasses
-import importlib
 import math
-import os
-import sys
-import warnings
 
 import gymnasium as gym
 import mujoco
 import numpy as np
 from gymnasium import spaces
 
+from ..contacts import contact_forces
 from ..hand import Hand, SimulationUnstable
-from ..kinematics import L_INV
-from ..params import COUPLING, DISTAL_MAP, HandParams
-from ..stability import StabilityWarning
+from ..params import DISTAL_MAP, HandParams
+from ..workspace import fingertip_box, joint_limits
+from .controls import CONTROLS, POSITION_BOUND, make_control
+from .randomization import ModelRandomizer
+from .rendering import SceneRenderer
 
-CONTROLS = ("impedance", "joint_position", "motor_torque")
 IMPEDANCE_MODES = ("fixed", "variable_kp", "variable")
 TARGET_MODES = ("delta", "absolute")
 RENDER_MODES = ("human", "rgb_array")
 
-POSITION_BOUND = 1.0  # m: every position in the observation lies within ±1 m of the world origin
 FORCE_BOUND = 100.0  # N: ten times the hand's fingertip force
 FINGER_OBS_BOUNDS: dict[str, tuple[float, float]] = {
     "motor_position": (-10.0, 10.0),  # rad (motor coordinates span about ±2.6 rad)
@@ -98,18 +95,6 @@ FINGER_OBS_BOUNDS: dict[str, tuple[float, float]] = {
     "joint_torque": (-50.0, 50.0),  # N·m (motor torque limits 0.6–1.2 N·m)
     "tip_position": (-POSITION_BOUND, POSITION_BOUND),
     "tip_force": (-FORCE_BOUND, FORCE_BOUND),
-}
-
-# Domain randomisation (``randomize=True``): multiplicative factors drawn uniformly per episode.  Every
-# range is an estimate [E] — no identification data of the real hand is public; they cover the spread of
-# the estimates in params.py.  The controller keeps its nominal model (hand.params), as on a real robot.
-RANDOMIZATION: dict[str, tuple[float, float]] = {
-    "transmission_stiffness": (0.8, 1.2),  # K of each elastic transmission (plant)
-    "motor_coulomb": (0.5, 1.5),  # α, dry friction of each motor
-    "motor_viscous": (0.5, 1.5),  # β, viscous friction of each motor
-    "link_mass": (0.85, 1.15),  # mass and inertia of each link body
-    "torque_noise": (0.5, 2.0),  # standard deviation of the joint torque sensors
-    "contact_friction": (0.7, 1.3),  # sliding friction of fingertips, surface and objects
 }
 
 
@@ -138,58 +123,6 @@ def _range(name: str, value) -> tuple[float, float]:
     if not (0 < lo < hi < math.inf):
         raise ValueError(f"{name} must satisfy 0 < low < high < inf, got {value!r}")
     return lo, hi
-
-
-_WORKSPACE_CACHE: dict[tuple, tuple[np.ndarray, np.ndarray]] = {}
-
-
-def joint_limits(params: HandParams) -> tuple[np.ndarray, np.ndarray]:
-    """Lower and upper limits (3,) of q = (abduction, flexion, middle) [rad]."""
-    g = params.geometry
-    lims = np.array([g.abduction_range, g.flexion_range, g.middle_range], float)
-    return lims[:, 0].copy(), lims[:, 1].copy()
-
-
-def fingertip_box(hand: Hand, points: int = 9) -> tuple[np.ndarray, np.ndarray]:
-    """Axis-aligned box (lo, hi), each (n,3), around every finger's fingertip workspace [m].
-
-    Forward kinematics of the controller's model over a ``points``³ grid of joint postures within the
-    limits (the box is cached per finger set).
-    """
-    key = (hand.fingers, points)
-    if key not in _WORKSPACE_CACHE:
-        lo, hi = joint_limits(hand.params)
-        grid = np.stack(np.meshgrid(*[np.linspace(lo[k], hi[k], points) for k in range(3)], indexing="ij"), -1)
-        grid = grid.reshape(-1, 3)
-        los, his = [], []
-        for f in range(hand.n):
-            tips = np.array([hand.chains.tip_position(f, DISTAL_MAP @ q) for q in grid])
-            los.append(tips.min(0))
-            his.append(tips.max(0))
-        _WORKSPACE_CACHE[key] = (np.array(los), np.array(his))
-    lo, hi = _WORKSPACE_CACHE[key]
-    return lo.copy(), hi.copy()
-
-
-def solve_ik(hand: Hand, f: int, target, q0, iterations: int = 50, tol: float = 1e-6) -> tuple[np.ndarray, float]:
-    """Joint posture q (3,) of finger ``f`` whose (model) fingertip reaches ``target``, within the limits.
-
-    Damped Gauss–Newton on the controller's kinematics from ``q0``; returns (q, residual distance [m]).
-    """
-    lo, hi = joint_limits(hand.params)
-    q = np.clip(np.asarray(q0, float).copy(), lo, hi)
-    target = np.asarray(target, float)
-    err = np.inf
-    for _ in range(iterations):
-        q4 = DISTAL_MAP @ q
-        e = target - hand.chains.tip_position(f, q4)
-        err = float(np.linalg.norm(e))
-        if err < tol:
-            break
-        J = hand.chains.tip_jacobian(f, q4) @ DISTAL_MAP
-        dq = J.T @ np.linalg.solve(J @ J.T + 1e-6 * np.eye(3), e)
-        q = np.clip(q + dq, lo, hi)
-    return q, err
 
 
 class DLRHitEnv(gym.Env):
@@ -330,21 +263,16 @@ class DLRHitEnv(gym.Env):
         self._tip_length = params.geometry.distal_length
         self._tip_radius = params.geometry.tip_radius
         self._setup()  # may adjust the task's nominal model (e.g. contact friction) before the snapshot
-        self._nominal_model = self._model_snapshot()
+        self._randomizer = ModelRandomizer(self.model, self.hand.index)  # the nominal model: after _setup
 
-        # --- action space
-        per = {"impedance": {"fixed": 3, "variable_kp": 6, "variable": 9}[impedance_mode]}.get(control, 3)
-        self.action_per_finger = per
-        self.action_space = spaces.Box(-1.0, 1.0, shape=(per * self.n,), dtype=np.float32)
+        # --- action space (envs/controls.py)
+        self.controller = make_control(self)
+        self.action_per_finger = self.controller.size
+        self.action_space = spaces.Box(-1.0, 1.0, shape=(self.action_per_finger * self.n,), dtype=np.float32)
 
         # --- observation layout
         self.observation_layout: dict[str, slice] = {}
-        if control == "impedance":
-            cmd = [(-POSITION_BOUND, POSITION_BOUND)] * 3 + [(-10.0, 10.0)] * 3 + [(0.0, 10.0)] * 3
-        elif control == "joint_position":
-            cmd = [(-10.0, 10.0)] * 3
-        else:
-            cmd = [(-x, x) for x in self.torque_limit]
+        cmd = self.controller.command_bounds
         cmd_lo, cmd_hi = zip(*cmd, strict=True)
         comps = [(c, 3, lo, hi) for c, (lo, hi) in FINGER_OBS_BOUNDS.items()] + [("command", len(cmd), cmd_lo, cmd_hi)]
         lows, highs = [], []
@@ -384,16 +312,14 @@ class DLRHitEnv(gym.Env):
         self.metadata = {**type(self).metadata, "render_fps": self.policy_hz}
         self.render_mode = render_mode
         self.width, self.height = int(width), int(height)
-        self._camera_arg = camera
-        self._renderer = None
-        self._viewer = None
-        self._no_viewer = False  # "human" without a display: warned once, renders nothing
+        self._renderer = SceneRenderer(
+            self.model, self.data, render_mode, self.width, self.height, camera, self.camera_config
+        )
         self._unstable: str | None = None
         self._needs_reset = True
         self._last_obs = np.zeros(self.obs_size)
         self._last_reward = 0.0
         self._steps = 0
-        self._command = np.zeros((self.n, 3))
 
     # ------------------------------------------------------------------ task hooks
     def target_box(self) -> tuple[np.ndarray, np.ndarray]:
@@ -480,66 +406,15 @@ class DLRHitEnv(gym.Env):
     def _make_observation_space(self) -> spaces.Space:
         return spaces.Box(self.obs_low, self.obs_high, dtype=np.float64)
 
-    def _randomized_geoms(self) -> np.ndarray:
-        """Geoms whose sliding friction ``randomize`` varies (fingertips, surface, objects)."""
-        geoms = list(self.hand.index.tip_geom)
-        for name in ("surface", "object_sphere", "object_cylinder", "object_box"):
-            gid = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_GEOM, name)
-            if gid >= 0:
-                geoms.append(gid)
-        return np.array(geoms, int)
-
-    def _model_snapshot(self) -> dict[str, np.ndarray]:
-        m = self.model
-        return {
-            k: getattr(m, k).copy()
-            for k in (
-                "tendon_stiffness",
-                "dof_frictionloss",
-                "dof_damping",
-                "body_mass",
-                "body_inertia",
-                "geom_friction",
-                "geom_size",
-                "geom_rbound",
-                "geom_aabb",
-                "body_gravcomp",
-                "geom_contype",
-                "geom_conaffinity",
-                "geom_rgba",
-            )
-        }
-
-    def _restore_model(self) -> None:
-        for k, v in self._nominal_model.items():
-            getattr(self.model, k)[:] = v
-
-    def _randomize_model(self, rng: np.random.Generator) -> dict[str, np.ndarray]:
-        m, ix, R = self.model, self.hand.index, RANDOMIZATION
-        draw = {}
-        draw["transmission_stiffness"] = rng.uniform(*R["transmission_stiffness"], size=ix.tendon.shape)
-        m.tendon_stiffness[ix.tendon] *= draw["transmission_stiffness"]
-        draw["motor_coulomb"] = rng.uniform(*R["motor_coulomb"], size=ix.motor_dof.shape)
-        m.dof_frictionloss[ix.motor_dof] *= draw["motor_coulomb"]
-        draw["motor_viscous"] = rng.uniform(*R["motor_viscous"], size=ix.motor_dof.shape)
-        m.dof_damping[ix.motor_dof] *= draw["motor_viscous"]
-        draw["link_mass"] = rng.uniform(*R["link_mass"], size=ix.link_body.shape)
-        m.body_mass[ix.link_body] *= draw["link_mass"]
-        m.body_inertia[ix.link_body] *= draw["link_mass"][..., None]
-        draw["contact_friction"] = rng.uniform(*R["contact_friction"], size=1)
-        m.geom_friction[self._randomized_geoms(), 0] *= draw["contact_friction"][0]
-        draw["torque_noise"] = rng.uniform(*R["torque_noise"], size=1)
-        return draw
-
     # ------------------------------------------------------------------ gymnasium API
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
         rng = self.np_random
-        self._restore_model()
+        self._randomizer.restore()
         params = self._nominal_params
         self.randomization = {}
         if self.randomize:
-            self.randomization = self._randomize_model(rng)
+            self.randomization = self._randomizer.randomize(rng)
             s = params.sensors
             params = dataclasses.replace(
                 params,
@@ -559,9 +434,7 @@ class DLRHitEnv(gym.Env):
         self._x_d = self.hand.target
         self._K = k
         self._xi = xi
-        theta = self.hand.encoder_positions()
-        self._q_cmd = np.clip(theta @ L_INV.T, self.q_lo, self.q_hi)  # q = L⁻¹ θ from the encoders
-        self._command = theta if self.control == "joint_position" else np.zeros((self.n, 3))
+        self.controller.reset()
         self._forces = self.true_tip_forces()
         obs = self._get_obs()
         reward, _, info = self._evaluate()
@@ -651,69 +524,16 @@ class DLRHitEnv(gym.Env):
         return np.clip(2.0 * (x_d - self.box_lo) / (self.box_hi - self.box_lo) - 1.0, -1.0, 1.0)
 
     def _apply_action(self, a: np.ndarray) -> None:
-        n, h = self.n, self.hand
-        a = a.reshape(n, self.action_per_finger)
-        if self.control == "impedance":
-            self._x_d = self.target_from_action(a[:, :3])
-            if self.impedance_mode == "fixed":  # K and ξ stay as set at reset (skips the SPD check)
-                h.set_target(self._x_d)
-                return
-            self._K = self.stiffness_from_action(a[:, 3:6])
-            if self.impedance_mode == "variable":
-                self._xi = self.damping_from_action(a[:, 6:9])
-            with warnings.catch_warnings():  # a policy explores the whole gain box (stability.check_gain_ranges)
-                warnings.simplefilter("ignore", StabilityWarning)
-                h.set_target(self._x_d, stiffness=self._K, damping_ratio=self._xi)
-        elif self.control == "joint_position":
-            if self.target_mode == "delta":
-                q = self._q_cmd + a * self.max_joint_step
-            else:
-                q = self.q_lo + (a + 1.0) / 2.0 * (self.q_hi - self.q_lo)
-            self._q_cmd = np.clip(q, self.q_lo, self.q_hi)
-            self._command = self._q_cmd @ COUPLING.T
-            h.set_motor_position_target(self._command, np.full((n, 3), self.joint_kp), np.full((n, 3), self.joint_kd))
-        else:
-            self._command = a * self.torque_limit
-            h.set_motor_torque(self._command)
+        self.controller.apply(a.reshape(self.n, self.action_per_finger))
 
     # ------------------------------------------------------------------ observations and info
     def true_tip_forces(self) -> np.ndarray:
-        """TRUE net contact force on each fingertip (n,3) [N], as :meth:`Hand.tip_force`, vectorised."""
-        return self.contact_forces(self.hand.index.tip_geom)
+        """TRUE net contact force on each fingertip (n,3) [N] (:meth:`Hand.tip_force`)."""
+        return self.hand.tip_force()
 
     def contact_forces(self, geoms) -> np.ndarray:
         """Net contact force (k,3) [N, world] on each geom of ``geoms`` from all its contacts."""
-        geoms = np.asarray(geoms)
-        out = np.zeros((len(geoms), 3))
-        d = self.data
-        if d.ncon == 0:
-            return out
-        con = d.contact
-        g1, g2, adr, dim = con.geom1, con.geom2, con.efc_address, con.dim
-        if self.model.opt.cone != mujoco.mjtCone.mjCONE_ELLIPTIC:  # pyramidal: let MuJoCo convert
-            f6 = np.zeros(6)
-            for k in range(d.ncon):
-                mujoco.mj_contactForce(self.model, d, k, f6)
-                fw = con.frame[k].reshape(3, 3).T @ f6[:3]
-                out[geoms == g2[k]] += fw
-                out[geoms == g1[k]] -= fw
-            return out
-        ok = adr >= 0
-        if not np.any(ok):
-            return out
-        idx = adr[ok, None] + np.arange(3)
-        f_local = d.efc_force[np.minimum(idx, d.nefc - 1)]
-        f_local[dim[ok] < 3, 1:] = 0.0  # frictionless contacts carry the normal force only
-        fw = np.einsum("kji,kj->ki", con.frame[ok].reshape(-1, 3, 3), f_local)  # force of geom1 on geom2
-        on2 = g2[ok][None, :] == geoms[:, None]
-        on1 = g1[ok][None, :] == geoms[:, None]
-        out += on2 @ fw - on1 @ fw
-        return out
-
-    def _command_obs(self) -> np.ndarray:
-        if self.control == "impedance":
-            return np.hstack([self._x_d, self.stiffness_to_action(self._K), self._xi])
-        return self._command
+        return contact_forces(self.model, self.data, geoms)
 
     def _get_obs(self) -> np.ndarray:
         h = self.hand
@@ -724,7 +544,7 @@ class DLRHitEnv(gym.Env):
                 h.joint_torques(),
                 h.controller_tip_position(),
                 self.force_estimates(),
-                self._command_obs(),
+                self.controller.command_obs(),
             ]
         )
         parts = [fingers.ravel(), self._task_obs()]
@@ -758,110 +578,20 @@ class DLRHitEnv(gym.Env):
         """Simulated seconds since reset."""
         return self._steps * self.dt
 
-    # ------------------------------------------------------------------ rendering
-    def _camera(self):
-        cam = self._camera_arg
-        if isinstance(cam, str):
-            cid = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_CAMERA, cam)
-            if cid < 0:
-                names = [self.model.camera(i).name for i in range(self.model.ncam)]
-                raise ValueError(f"camera must be one of {names} or a dict of free-camera settings, got {cam!r}")
-            return cid
-        cfg = dict(self.camera_config)
-        if isinstance(cam, dict):
-            cfg.update(cam)
-        elif cam is not None:
-            raise ValueError(f"camera must be None, a camera name or a dict, got {cam!r}")
-        c = mujoco.MjvCamera()
-        c.type = mujoco.mjtCamera.mjCAMERA_FREE
-        c.lookat[:] = cfg["lookat"]
-        c.distance, c.azimuth, c.elevation = cfg["distance"], cfg["azimuth"], cfg["elevation"]
-        return c
-
+    # ------------------------------------------------------------------ rendering (envs/rendering.py)
     def render(self):
         if self.render_mode is None:
             gym.logger.warn("render() called without a render_mode; pass render_mode='rgb_array' or 'human'")
             return None
-        if self.render_mode == "rgb_array":
-            if self._renderer is None:
-                vis = self.model.vis.global_
-                vis.offwidth, vis.offheight = max(vis.offwidth, self.width), max(vis.offheight, self.height)
-                self._renderer = mujoco.Renderer(self.model, self.height, self.width)
-                self._render_camera = self._camera()
-            self._renderer.update_scene(self.data, camera=self._render_camera)
-            _add_markers(self._renderer.scene, self.render_markers())
-            return self._renderer.render()
-        if self._viewer is None:
-            if self._no_viewer:
-                return None
-            try:
-                _check_display()
-                viewer = importlib.import_module("mujoco.viewer")
-                self._viewer = viewer.launch_passive(self.model, self.data)
-            except Exception as e:  # no display, no GLFW, macOS without mjpython, ...
-                # degrade to no window (as headless Gymnasium checks and CI expect), say so once
-                self._no_viewer = True
-                gym.logger.warn(
-                    f"render_mode='human' needs an interactive display for mujoco.viewer ({type(e).__name__}: {e}); "
-                    "rendering nothing. Use render_mode='rgb_array' (offscreen, e.g. MUJOCO_GL=egl) instead"
-                )
-                return None
-            cam = self._camera()
-            if isinstance(cam, mujoco.MjvCamera):
-                with self._viewer.lock():
-                    v = self._viewer.cam
-                    v.lookat[:], v.distance, v.azimuth, v.elevation = (
-                        cam.lookat,
-                        cam.distance,
-                        cam.azimuth,
-                        cam.elevation,
-                    )
-        with self._viewer.lock():
-            self._viewer.user_scn.ngeom = 0
-            _add_markers(self._viewer.user_scn, self.render_markers())
-        self._viewer.sync()
-        return None
+        return self._renderer.render(self.render_markers())
 
     def render_markers(self) -> list[tuple[np.ndarray, tuple[float, float, float, float]]]:
         """Goal markers drawn into rendered frames: (position [m], rgba) pairs (none by default)."""
         return []
 
     def close(self):
-        if self._renderer is not None:
-            self._renderer.close()
-            self._renderer = None
-        if self._viewer is not None:
-            self._viewer.close()
-            self._viewer = None
-
-
-def _add_markers(scene: mujoco.MjvScene, markers, radius: float = 0.004) -> None:
-    """Small spheres (visual only) at ``markers``' positions."""
-    for pos, rgba in markers:
-        if scene.ngeom >= scene.maxgeom:
-            return
-        mujoco.mjv_initGeom(
-            scene.geoms[scene.ngeom],
-            mujoco.mjtGeom.mjGEOM_SPHERE,
-            np.full(3, radius),
-            np.asarray(pos, float),
-            np.eye(3).ravel(),
-            np.asarray(rgba, np.float32),
-        )
-        scene.ngeom += 1
+        self._renderer.close()
 
 
 def _copy_obs(obs):
     return {k: v.copy() for k, v in obs.items()} if isinstance(obs, dict) else obs.copy()
-
-
-def _check_display() -> None:
-    """Raise RuntimeError unless an interactive window can open (mujoco.viewer would kill the process)."""
-    if sys.platform.startswith("linux") and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
-        raise RuntimeError("no DISPLAY or WAYLAND_DISPLAY is set")
-    import glfw
-
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        if not glfw.init():
-            raise RuntimeError("GLFW could not be initialised")

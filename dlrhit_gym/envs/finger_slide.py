@@ -5,7 +5,8 @@ from __future__ import annotations
 import numpy as np
 
 from ..params import DISTAL_MAP
-from .base import FORCE_BOUND, POSITION_BOUND, DLRHitEnv, solve_ik
+from ..workspace import solve_ik
+from .base import FORCE_BOUND, POSITION_BOUND, DLRHitEnv
 
 
 class FingerSlideEnv(DLRHitEnv):

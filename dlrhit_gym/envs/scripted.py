@@ -21,7 +21,8 @@ import gymnasium as gym
 import numpy as np
 
 from ..kinematics import L_INV
-from .base import IMPEDANCE_MODES, TARGET_MODES, DLRHitEnv, solve_ik
+from ..workspace import solve_ik
+from .base import IMPEDANCE_MODES, TARGET_MODES, DLRHitEnv
 
 
 class ScriptedPolicy:

@@ -1,0 +1,60 @@
+"""The fingertip workspace of the controller's model: joint limits, the box each fingertip can reach, and
+inverse kinematics onto it (used by the envs for goals, x_d bounds and scripted policies)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .hand import Hand
+from .params import DISTAL_MAP, HandParams
+
+_WORKSPACE_CACHE: dict[tuple, tuple[np.ndarray, np.ndarray]] = {}
+
+
+def joint_limits(params: HandParams) -> tuple[np.ndarray, np.ndarray]:
+    """Lower and upper limits (3,) of q = (abduction, flexion, middle) [rad]."""
+    g = params.geometry
+    lims = np.array([g.abduction_range, g.flexion_range, g.middle_range], float)
+    return lims[:, 0].copy(), lims[:, 1].copy()
+
+
+def fingertip_box(hand: Hand, points: int = 9) -> tuple[np.ndarray, np.ndarray]:
+    """Axis-aligned box (lo, hi), each (n,3), around every finger's fingertip workspace [m].
+
+    Forward kinematics of the controller's model over a ``points``³ grid of joint postures within the
+    limits (the box is cached per finger set).
+    """
+    key = (hand.fingers, points)
+    if key not in _WORKSPACE_CACHE:
+        lo, hi = joint_limits(hand.params)
+        grid = np.stack(np.meshgrid(*[np.linspace(lo[k], hi[k], points) for k in range(3)], indexing="ij"), -1)
+        grid = grid.reshape(-1, 3)
+        los, his = [], []
+        for f in range(hand.n):
+            tips = np.array([hand.chains.tip_position(f, DISTAL_MAP @ q) for q in grid])
+            los.append(tips.min(0))
+            his.append(tips.max(0))
+        _WORKSPACE_CACHE[key] = (np.array(los), np.array(his))
+    lo, hi = _WORKSPACE_CACHE[key]
+    return lo.copy(), hi.copy()
+
+
+def solve_ik(hand: Hand, f: int, target, q0, iterations: int = 50, tol: float = 1e-6) -> tuple[np.ndarray, float]:
+    """Joint posture q (3,) of finger ``f`` whose (model) fingertip reaches ``target``, within the limits.
+
+    Damped Gauss–Newton on the controller's kinematics from ``q0``; returns (q, residual distance [m]).
+    """
+    lo, hi = joint_limits(hand.params)
+    q = np.clip(np.asarray(q0, float).copy(), lo, hi)
+    target = np.asarray(target, float)
+    err = np.inf
+    for _ in range(iterations):
+        q4 = DISTAL_MAP @ q
+        e = target - hand.chains.tip_position(f, q4)
+        err = float(np.linalg.norm(e))
+        if err < tol:
+            break
+        J = hand.chains.tip_jacobian(f, q4) @ DISTAL_MAP
+        dq = J.T @ np.linalg.solve(J @ J.T + 1e-6 * np.eye(3), e)
+        q = np.clip(q + dq, lo, hi)
+    return q, err
