@@ -402,3 +402,14 @@ def test_env_defaults_come_from_the_hand_parameters():
     assert env.unwrapped.hand.control_hz == 2500.0 and env.unwrapped.ticks_per_step == 100
     _, info = gym.make("DLRHit/FingerReach-v0", disable_env_checker=True).reset(seed=0)
     np.testing.assert_array_equal(info["damping_ratio"], base.controller.damping_ratio)
+
+
+@pytest.mark.parametrize("env_id", TASKS)
+def test_reward_terms_in_info_add_up_to_the_reward(env_id):
+    env = make(env_id, max_episode_steps=6)
+    _, info = env.reset(seed=3)
+    assert any(k.startswith("reward_") for k in info)
+    for _ in range(5):
+        _, reward, _, _, info = env.step(env.action_space.sample())
+        terms = [v for k, v in info.items() if k.startswith("reward_")]
+        assert terms and sum(terms) == pytest.approx(reward, rel=1e-12, abs=1e-12)

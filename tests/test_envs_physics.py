@@ -401,3 +401,17 @@ def test_env_throughput_benchmark_reports_rows():
 
     (row,) = env_throughput(["DLRHit/FingerReach-v0"], seconds=0.2, repeats=1)
     assert row["task"] == "DLRHit/FingerReach-v0" and row["steps_per_s"] > 0 and row["ratio"] > 1.0
+
+
+def test_success_evaluation_has_no_side_effects():
+    """``_evaluate`` only reads the state: evaluating twice gives the same reward and info (HandGrasp's
+    held-time counter advances once per step, in ``_track``)."""
+    env = make("DLRHit/HandGrasp-v0")
+    u = env.unwrapped
+    policy = POLICIES["DLRHit/HandGrasp-v0"](env)
+    obs, _ = env.reset(seed=2)
+    for _ in range(50):  # past the support drop at 1.6 s, holding
+        obs, *_, info = env.step(policy(obs))
+    assert info["support_dropped"] and info["held_time"] > 0, "the scripted grasp does not hold at 2 s"
+    first, second = u._evaluate(), u._evaluate()
+    assert first[0] == second[0] and first[2]["held_time"] == second[2]["held_time"] == info["held_time"]

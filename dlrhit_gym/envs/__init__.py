@@ -24,21 +24,32 @@ default ``policy_hz=25``; with another ``policy_hz`` pass ``max_episode_steps=ro
 
 from __future__ import annotations
 
+import importlib
+
 from gymnasium.envs.registration import register, registry
 
-from .base import CONTROLS, IMPEDANCE_MODES, TARGET_MODES, DLRHitEnv
+from .base import CONTROLS, IMPEDANCE_MODES, POLICY_HZ, TARGET_MODES, DLRHitEnv
 from .randomization import RANDOMIZATION
 from .vector import DLRHitVectorEnv, vector_entry_point
 
-ENV_IDS: dict[str, tuple[str, int, dict]] = {
-    "DLRHit/FingerReach-v0": ("dlrhit_gym.envs.finger_reach:FingerReachEnv", 50, {}),
-    "DLRHit/FingerPress-v0": ("dlrhit_gym.envs.finger_press:FingerPressEnv", 75, {}),
-    "DLRHit/FingerSlide-v0": ("dlrhit_gym.envs.finger_slide:FingerSlideEnv", 100, {}),
-    "DLRHit/HandReach-v0": ("dlrhit_gym.envs.hand_reach:HandReachEnv", 50, {"reward_type": "sparse"}),
-    "DLRHit/HandReachDense-v0": ("dlrhit_gym.envs.hand_reach:HandReachEnv", 50, {"reward_type": "dense"}),
-    "DLRHit/HandGrasp-v0": ("dlrhit_gym.envs.hand_grasp:HandGraspEnv", 90, {}),
+_TASKS: dict[str, tuple[str, dict]] = {
+    "DLRHit/FingerReach-v0": ("dlrhit_gym.envs.finger_reach:FingerReachEnv", {}),
+    "DLRHit/FingerPress-v0": ("dlrhit_gym.envs.finger_press:FingerPressEnv", {}),
+    "DLRHit/FingerSlide-v0": ("dlrhit_gym.envs.finger_slide:FingerSlideEnv", {}),
+    "DLRHit/HandReach-v0": ("dlrhit_gym.envs.hand_reach:HandReachEnv", {"reward_type": "sparse"}),
+    "DLRHit/HandReachDense-v0": ("dlrhit_gym.envs.hand_reach:HandReachEnv", {"reward_type": "dense"}),
+    "DLRHit/HandGrasp-v0": ("dlrhit_gym.envs.hand_grasp:HandGraspEnv", {}),
 }
-"""id → (entry point, max_episode_steps at 25 Hz, default kwargs)."""
+
+
+def _episode_steps(entry_point: str) -> int:
+    """``max_episode_steps`` at the default ``policy_hz``: from the task class's ``episode_seconds``."""
+    module, name = entry_point.split(":")
+    return round(getattr(importlib.import_module(module), name).episode_seconds * POLICY_HZ)
+
+
+ENV_IDS: dict[str, tuple[str, int, dict]] = {i: (ep, _episode_steps(ep), kw) for i, (ep, kw) in _TASKS.items()}
+"""id → (entry point, max_episode_steps at the default policy_hz, default kwargs)."""
 
 
 def _register() -> None:

@@ -57,8 +57,9 @@ Coulomb and viscous friction, link masses and inertias, torque-sensor noise and 
 :data:`RANDOMIZATION` (all ranges are estimates); the controller keeps its nominal model, as on a robot.
 
 ``info`` on every step: ``tip_pos`` (TRUE, (n,3) m), ``tip_force`` (TRUE contact force, (n,3) N), ``x_d``
-((n,3) m, commanded), ``stiffness`` ((n,3) diagonal N/m), ``damping_ratio`` ((n,3)), ``is_success`` and the
-task's metrics; ``sim_unstable`` (the reason) when the simulation diverged.
+((n,3) m, commanded), ``stiffness`` ((n,3) diagonal N/m), ``damping_ratio`` ((n,3)), ``is_success``, the
+terms of the reward as ``reward_<term>`` (they add up to the reward) and the task's metrics;
+``sim_unstable`` (the reason) when the simulation diverged.
 
 A diverging simulation (:class:`~dlrhit_gym.hand.SimulationUnstable`) ends the episode with
 ``truncated=True``, ``info["sim_unstable"]``, the last finite observation and the last reward; call
@@ -86,6 +87,7 @@ from .rendering import SceneRenderer
 
 IMPEDANCE_MODES = ("fixed", "variable_kp", "variable")
 TARGET_MODES = ("delta", "absolute")
+POLICY_HZ = 25.0  # env steps per simulated second by default
 RENDER_MODES = ("human", "rgb_array")
 
 FORCE_BOUND = 100.0  # N: ten times the hand's fingertip force
@@ -168,7 +170,7 @@ class DLRHitEnv(gym.Env):
         control: str = "impedance",
         impedance_mode: str = "fixed",
         target_mode: str = "delta",
-        policy_hz: float = 25.0,
+        policy_hz: float = POLICY_HZ,
         control_hz: float | None = None,
         friction_compensation: bool = True,
         observer: str = "ekf",
@@ -355,8 +357,22 @@ class DLRHitEnv(gym.Env):
     def _task_privileged_obs(self) -> np.ndarray:
         return np.zeros(0)
 
+    @staticmethod
+    def reward_from_terms(terms: dict[str, float]) -> tuple[float, dict[str, float]]:
+        """The reward as the sum of its named ``terms`` (in order) and the terms as ``info`` entries
+        ``reward_<name>``, so that a user sees what each part of the reward contributed."""
+        total = 0.0
+        for value in terms.values():
+            total += value
+        return total, {f"reward_{k}": float(v) for k, v in terms.items()}
+
+    def _track(self) -> None:
+        """After the reset and after every step, before :meth:`_evaluate`: update what the task accumulates
+        over the episode (counters, streaks).  :meth:`_evaluate` only reads the state."""
+
     def _evaluate(self) -> tuple[float, bool, dict]:
-        """(reward, terminated, info with at least ``is_success``) after a step or reset."""
+        """(reward, terminated, info with at least ``is_success``) after a step or reset; free of side
+        effects (what accumulates belongs in :meth:`_track`)."""
         return 0.0, False, {"is_success": False}
 
     # ------------------------------------------------------------------ helpers for tasks
@@ -437,6 +453,7 @@ class DLRHitEnv(gym.Env):
         self.controller.reset()
         self._forces = self.true_tip_forces()
         obs = self._get_obs()
+        self._track()
         reward, _, info = self._evaluate()
         self._last_obs, self._last_reward = _copy_obs(obs), reward
         if self.render_mode == "human":
@@ -468,6 +485,7 @@ class DLRHitEnv(gym.Env):
             info["sim_unstable"] = e.reason
             return _copy_obs(self._last_obs), self._last_reward, False, True, info
         self._steps += 1
+        self._track()
         reward, terminated, info = self._evaluate()
         self._last_obs, self._last_reward = _copy_obs(obs), reward
         if self.render_mode == "human":

@@ -129,8 +129,15 @@ class FingerPressEnv(DLRHitEnv):
         fn, fs = self._normal_force, self.target_force
         gap = self.gap() if fn <= 0.0 else 0.0
         success = self._peak <= self.force_limit and self._streak >= self._hold_samples
-        reward = -abs(fn - fs) - 100.0 * gap - max(0.0, self._step_peak - self.force_limit)
+        reward, terms = self.reward_from_terms(
+            {
+                "force_error": -abs(fn - fs),
+                "gap": -100.0 * gap,
+                "force_excess": -max(0.0, self._step_peak - self.force_limit),
+            }
+        )
         info = {
+            **terms,
             "is_success": success,
             "normal_force": fn,
             "force_error": fn - fs,

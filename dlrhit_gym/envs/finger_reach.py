@@ -60,10 +60,12 @@ class FingerReachEnv(DLRHitEnv):
     def _evaluate(self):
         d = float(np.linalg.norm(self.hand.tip_position()[0] - self.goal))
         sensed = float(np.linalg.norm(self.hand.controller_tip_position()[0] - self.goal))
+        reward, terms = self.reward_from_terms({"distance": -100.0 * d})
         info = {
             "is_success": d < self.success_distance,
             "distance": d,
             "sensed_distance": sensed,
             "goal": self.goal.copy(),
+            **terms,
         }
-        return -100.0 * d, False, info
+        return reward, False, info

@@ -172,7 +172,11 @@ class FingerSlideEnv(DLRHitEnv):
             and frac >= self.band_fraction_required
             and self._wiped >= self.wiped_fraction_required * self.length
         )
+        unwiped = max(0.0, self.wiped_fraction_required * self.length - self._wiped)
+        force_error = np.mean(self._step_force_error) if self._step_force_error else abs(fn - fs)
+        reward, terms = self.reward_from_terms({"progress": -100.0 * max(d, unwiped), "force": -2.0 * force_error})
         info = {
+            **terms,
             "is_success": success,
             "goal_distance": d,
             "normal_force": fn,
@@ -183,9 +187,7 @@ class FingerSlideEnv(DLRHitEnv):
             "stroke_length": self.length,
             "target_force": fs,
         }
-        unwiped = max(0.0, self.wiped_fraction_required * self.length - self._wiped)
-        force_error = np.mean(self._step_force_error) if self._step_force_error else abs(fn - fs)
-        return float(-100.0 * max(d, unwiped) - 2.0 * force_error), False, info
+        return float(reward), False, info
 
 
 def park_objects(env: DLRHitEnv, bodies, keep: int | None = None) -> None:

@@ -205,21 +205,31 @@ class HandGraspEnv(DLRHitEnv):
             [d.qpos[self._qadr : self._qadr + 7], d.qvel[self._dadr : self._dadr + 6], [self.hand.surface.point[2]]]
         )
 
-    def _evaluate(self):
+    def _grasp(self) -> tuple[np.ndarray, int, float, bool]:
+        """Object position, fingers touching it, how far it fell and whether it is held (no other contact)."""
         pos = self.data.qpos[self._qadr : self._qadr + 3]
         n_fingers, other = self._object_contacts()
         fall = float(self.object_start[2] - pos[2])
-        held = n_fingers >= 2 and not other and fall <= self.max_fall
+        return pos, n_fingers, fall, n_fingers >= 2 and not other and fall <= self.max_fall
+
+    def _track(self):
+        held = self._grasp()[3]
+        self._held_steps = self._held_steps + 1 if (held and self.support_dropped) else 0
+
+    def _evaluate(self):
+        pos, n_fingers, fall, held = self._grasp()
         after_drop = self.support_dropped
-        self._held_steps = self._held_steps + 1 if (held and after_drop) else 0
         success = after_drop and self._held_steps >= self._hold_steps and self._peak <= self.force_limit
-        reward = (
-            float(held and after_drop)
-            + float(n_fingers >= 2)
-            - 10.0 * min(float(np.linalg.norm(pos - self.object_start)), self.lost_distance)
-            - max(0.0, self._step_peak - self.force_limit)
+        reward, terms = self.reward_from_terms(
+            {
+                "held": float(held and after_drop),
+                "contact": float(n_fingers >= 2),
+                "displacement": -10.0 * min(float(np.linalg.norm(pos - self.object_start)), self.lost_distance),
+                "force_excess": -max(0.0, self._step_peak - self.force_limit),
+            }
         )
         info = {
+            **terms,
             "is_success": success,
             "held": held,
             "held_time": self._held_steps * self.dt,

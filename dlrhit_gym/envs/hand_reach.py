@@ -92,8 +92,9 @@ class HandReachEnv(DLRHitEnv):
     def _evaluate(self):
         achieved = np.clip(self.hand.controller_tip_position().ravel(), -POSITION_BOUND, POSITION_BOUND)
         d_true = float(goal_distance(self.hand.tip_position().ravel(), self.goal))
-        reward = float(self.compute_reward(achieved, self.goal, None))
+        reward, terms = self.reward_from_terms({"goal": float(self.compute_reward(achieved, self.goal, None))})
         info = {
+            **terms,
             "is_success": d_true < self.distance_threshold,
             "distance": d_true,
             "sensed_distance": float(goal_distance(achieved, self.goal)),
