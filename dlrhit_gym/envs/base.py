@@ -273,42 +273,22 @@ class DLRHitEnv(gym.Env):
         self.action_space = spaces.Box(-1.0, 1.0, shape=(self.action_per_finger * self.n,), dtype=np.float32)
 
         # --- observation layout
+        # --- observation layout: the named parts of one (dry) reset give names, sizes and bounds
+        self._force_sampling(control_hz)
+        self._reset_episode(np.random.default_rng(0), None)
         self.observation_layout: dict[str, slice] = {}
-        cmd = self.controller.command_bounds
-        cmd_lo, cmd_hi = zip(*cmd, strict=True)
-        comps = [(c, 3, lo, hi) for c, (lo, hi) in FINGER_OBS_BOUNDS.items()] + [("command", len(cmd), cmd_lo, cmd_hi)]
-        lows, highs = [], []
-        pos = 0
-
-        def add(name, size, lo, hi):
-            nonlocal pos
+        lows, highs, pos = [], [], 0
+        for name, (value, lo, hi) in self._observation_parts().items():
+            size = int(np.size(value))
             self.observation_layout[name] = slice(pos, pos + size)
             lows.append(np.broadcast_to(np.asarray(lo, float), (size,)))
             highs.append(np.broadcast_to(np.asarray(hi, float), (size,)))
             pos += size
-
-        for name in self.fingers:
-            for c, size, lo, hi in comps:
-                add(f"{name}/{c}", size, lo, hi)
-        for c, size, lo, hi in self._task_obs_components():
-            add(c, size, lo, hi)
-        if self.privileged:
-            for name in self.fingers:
-                add(f"{name}/true_tip_position", 3, -POSITION_BOUND, POSITION_BOUND)
-                add(f"{name}/true_tip_force", 3, -FORCE_BOUND, FORCE_BOUND)
-            for c, size, lo, hi in self._task_privileged_components():
-                add(c, size, lo, hi)
+        self._part_names = tuple(self.observation_layout)
         self.obs_size = pos
         self.obs_low, self.obs_high = np.concatenate(lows), np.concatenate(highs)
         self.observation_space = self._make_observation_space()
-
-        # --- force sampling inside a step (peak-force checks)
-        n_chunks = 1
-        if self.force_sample_hz > 0:
-            want = max(1, int(round(self.force_sample_hz / self.policy_hz)))
-            n_chunks = max(k for k in range(1, self.ticks_per_step + 1) if self.ticks_per_step % k == 0 and k <= want)
-        self._n_chunks = n_chunks
-        self._chunk_dt = self.ticks_per_step / n_chunks / control_hz
+        self._needs_reset = True
 
         # --- rendering
         self.metadata = {**type(self).metadata, "render_fps": self.policy_hz}
@@ -323,6 +303,15 @@ class DLRHitEnv(gym.Env):
         self._last_reward = 0.0
         self._steps = 0
 
+    def _force_sampling(self, control_hz: float) -> None:
+        """Chunks of a step at whose ends the TRUE contact forces are sampled (``force_sample_hz``)."""
+        n_chunks = 1
+        if self.force_sample_hz > 0:
+            want = max(1, int(round(self.force_sample_hz / self.policy_hz)))
+            n_chunks = max(k for k in range(1, self.ticks_per_step + 1) if self.ticks_per_step % k == 0 and k <= want)
+        self._n_chunks = n_chunks
+        self._chunk_dt = self.ticks_per_step / n_chunks / control_hz
+
     # ------------------------------------------------------------------ task hooks
     def target_box(self) -> tuple[np.ndarray, np.ndarray]:
         """The box (lo, hi), each (n,3) [m], that x_d stays in (and that "absolute" mode spans)."""
@@ -331,12 +320,14 @@ class DLRHitEnv(gym.Env):
     def _setup(self) -> None:
         """Once, after the Hand exists (e.g. look up object ids)."""
 
-    def _task_obs_components(self) -> list[tuple[str, int, float, float]]:
-        """(name, size, low, high) of the task's observation extras, in order."""
-        return []
+    def _task_observation(self) -> dict[str, tuple]:
+        """The task's observation extras, in order: name → (value, low, high), value a number or an array
+        (declared once: the base builds the layout, the Box and the flat vector from it)."""
+        return {}
 
-    def _task_privileged_components(self) -> list[tuple[str, int, float, float]]:
-        return []
+    def _task_privileged_observation(self) -> dict[str, tuple]:
+        """The task's extras of ``privileged=True`` (true state), as :meth:`_task_observation`."""
+        return {}
 
     def _reset_posture(self, rng: np.random.Generator) -> np.ndarray | None:
         """Initial joint posture (n,3) or None for the Hand's default."""
@@ -350,12 +341,6 @@ class DLRHitEnv(gym.Env):
 
     def _on_chunk(self, forces: np.ndarray) -> None:
         """After each force-sampling chunk: ``forces`` (n,3) TRUE fingertip contact forces."""
-
-    def _task_obs(self) -> np.ndarray:
-        return np.zeros(0)
-
-    def _task_privileged_obs(self) -> np.ndarray:
-        return np.zeros(0)
 
     @staticmethod
     def reward_from_terms(terms: dict[str, float]) -> tuple[float, dict[str, float]]:
@@ -425,7 +410,17 @@ class DLRHitEnv(gym.Env):
     # ------------------------------------------------------------------ gymnasium API
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
-        rng = self.np_random
+        self._reset_episode(self.np_random, options)
+        obs = self._get_obs()
+        self._track()
+        reward, _, info = self._evaluate()
+        self._last_obs, self._last_reward = _copy_obs(obs), reward
+        if self.render_mode == "human":
+            self.render()
+        return obs, self._info(info)
+
+    def _reset_episode(self, rng: np.random.Generator, options: dict | None) -> None:
+        """Everything of a reset but the observation and the score: model, hand, command, task."""
         self._randomizer.restore()
         params = self._nominal_params
         self.randomization = {}
@@ -452,13 +447,6 @@ class DLRHitEnv(gym.Env):
         self._xi = xi
         self.controller.reset()
         self._forces = self.true_tip_forces()
-        obs = self._get_obs()
-        self._track()
-        reward, _, info = self._evaluate()
-        self._last_obs, self._last_reward = _copy_obs(obs), reward
-        if self.render_mode == "human":
-            self.render()
-        return obs, self._info(info)
 
     def step(self, action):
         if self._needs_reset:
@@ -553,23 +541,38 @@ class DLRHitEnv(gym.Env):
         """Net contact force (k,3) [N, world] on each geom of ``geoms`` from all its contacts."""
         return contact_forces(self.model, self.data, geoms)
 
-    def _get_obs(self) -> np.ndarray:
+    def _observation_parts(self) -> dict[str, tuple]:
+        """Every named part of the observation, in order: name → (value, low, high).  Per finger what the
+        hand senses and its command, then the task's extras, then (``privileged``) the true state."""
         h = self.hand
-        fingers = np.hstack(
-            [
-                h.encoder_positions(),
-                h.velocity_estimate(),
-                h.joint_torques(),
-                h.controller_tip_position(),
-                self.force_estimates(),
-                self.controller.command_obs(),
-            ]
-        )
-        parts = [fingers.ravel(), self._task_obs()]
+        per_finger = {
+            "motor_position": h.encoder_positions(),
+            "motor_velocity": h.velocity_estimate(),
+            "joint_torque": h.joint_torques(),
+            "tip_position": h.controller_tip_position(),
+            "tip_force": self.force_estimates(),
+        }
+        cmd = self.controller.command_obs()
+        cmd_lo, cmd_hi = zip(*self.controller.command_bounds, strict=True)
+        parts = {}
+        for f, name in enumerate(self.fingers):
+            for c, values in per_finger.items():
+                parts[f"{name}/{c}"] = (values[f], *FINGER_OBS_BOUNDS[c])
+            parts[f"{name}/command"] = (cmd[f], cmd_lo, cmd_hi)
+        parts.update(self._task_observation())
         if self.privileged:
-            parts.append(np.hstack([h.tip_position(), self._forces]).ravel())
-            parts.append(self._task_privileged_obs())
-        obs = np.concatenate(parts)
+            tips = h.tip_position()
+            for f, name in enumerate(self.fingers):
+                parts[f"{name}/true_tip_position"] = (tips[f], -POSITION_BOUND, POSITION_BOUND)
+                parts[f"{name}/true_tip_force"] = (self._forces[f], -FORCE_BOUND, FORCE_BOUND)
+            parts.update(self._task_privileged_observation())
+        return parts
+
+    def _get_obs(self) -> np.ndarray:
+        parts = self._observation_parts()
+        if tuple(parts) != self._part_names:
+            raise RuntimeError(f"the observation's parts changed: {tuple(parts)} != {self._part_names}")
+        obs = np.concatenate([np.ravel(v) for v, _, _ in parts.values()])
         if not np.all(np.isfinite(obs)):
             raise SimulationUnstable("non-finite sensor readings")
         # the bounds are generous physical limits; clipping only acts on a state about to diverge

@@ -64,16 +64,6 @@ class FingerPressEnv(DLRHitEnv):
         self._tip_radius = self.hand.params.geometry.tip_radius
         self._surface_geom = self.model.geom("surface").id
 
-    def _task_obs_components(self):
-        return [
-            ("target_force", 1, 0.0, FORCE_BOUND),
-            ("surface_normal", 3, -1.0, 1.0),
-            ("normal_force_estimate", 1, -FORCE_BOUND, FORCE_BOUND),
-        ]
-
-    def _task_privileged_components(self):
-        return [("surface_point", 3, -POSITION_BOUND, POSITION_BOUND), ("normal_force", 1, -FORCE_BOUND, FORCE_BOUND)]
-
     # ------------------------------------------------------------------ episode
     def _reset_task(self, rng, options):
         h = self.hand
@@ -118,12 +108,19 @@ class FingerPressEnv(DLRHitEnv):
         return max(0.0, float(np.min((ends - self.surface_point) @ self.surface_normal)) - self._tip_radius)
 
     # ------------------------------------------------------------------ observation and score
-    def _task_obs(self):
+    def _task_observation(self):
         fn_hat = float(self.surface_force_estimate(0, self.surface_normal) @ self.surface_normal)
-        return np.concatenate([[self.target_force], self.surface_normal, [fn_hat]])
+        return {
+            "target_force": (self.target_force, 0.0, FORCE_BOUND),
+            "surface_normal": (self.surface_normal, -1.0, 1.0),
+            "normal_force_estimate": (fn_hat, -FORCE_BOUND, FORCE_BOUND),
+        }
 
-    def _task_privileged_obs(self):
-        return np.concatenate([self.surface_point, [self._normal_force]])
+    def _task_privileged_observation(self):
+        return {
+            "surface_point": (self.surface_point, -POSITION_BOUND, POSITION_BOUND),
+            "normal_force": (self._normal_force, -FORCE_BOUND, FORCE_BOUND),
+        }
 
     def _evaluate(self):
         fn, fs = self._normal_force, self.target_force

@@ -35,9 +35,6 @@ class FingerReachEnv(DLRHitEnv):
     success_distance = 0.002
     camera_config = {"lookat": (0.14, 0.045, 0.14), "distance": 0.28, "azimuth": 100.0, "elevation": -15.0}
 
-    def _task_obs_components(self):
-        return [("goal", 3, -1.0, 1.0)]
-
     def _reset_task(self, rng, options):
         start = self.hand.tip_position()[0]
         goal = None
@@ -54,8 +51,8 @@ class FingerReachEnv(DLRHitEnv):
     def render_markers(self):
         return [(self.goal, (0.1, 0.8, 0.2, 0.8))]
 
-    def _task_obs(self):
-        return self.goal
+    def _task_observation(self):
+        return {"goal": (self.goal, -1.0, 1.0)}
 
     def _evaluate(self):
         d = float(np.linalg.norm(self.hand.tip_position()[0] - self.goal))

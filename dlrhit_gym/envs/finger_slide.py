@@ -67,17 +67,6 @@ class FingerSlideEnv(DLRHitEnv):
         m = self.model
         m.geom_friction[m.geom("surface").id, 0] = self.contact_friction
 
-    def _task_obs_components(self):
-        return [
-            ("goal", 3, -POSITION_BOUND, POSITION_BOUND),
-            ("target_force", 1, 0.0, FORCE_BOUND),
-            ("surface_normal", 3, -1.0, 1.0),
-            ("normal_force_estimate", 1, -FORCE_BOUND, FORCE_BOUND),
-        ]
-
-    def _task_privileged_components(self):
-        return [("surface_point", 3, -POSITION_BOUND, POSITION_BOUND), ("normal_force", 1, -FORCE_BOUND, FORCE_BOUND)]
-
     # ------------------------------------------------------------------ episode
     def _reset_posture(self, rng):
         for _ in range(100):
@@ -154,12 +143,20 @@ class FingerSlideEnv(DLRHitEnv):
         return [(self.start, (0.9, 0.6, 0.1, 0.8)), (self.goal, (0.1, 0.8, 0.2, 0.8))]
 
     # ------------------------------------------------------------------ observation and score
-    def _task_obs(self):
+    def _task_observation(self):
         fn_hat = float(self.surface_force_estimate(0, (0.0, 0.0, 1.0))[2])
-        return np.concatenate([self.goal, [self.target_force], [0.0, 0.0, 1.0], [fn_hat]])
+        return {
+            "goal": (self.goal, -POSITION_BOUND, POSITION_BOUND),
+            "target_force": (self.target_force, 0.0, FORCE_BOUND),
+            "surface_normal": (np.array([0.0, 0.0, 1.0]), -1.0, 1.0),
+            "normal_force_estimate": (fn_hat, -FORCE_BOUND, FORCE_BOUND),
+        }
 
-    def _task_privileged_obs(self):
-        return np.concatenate([self.hand.surface.point, [self._normal_force]])
+    def _task_privileged_observation(self):
+        return {
+            "surface_point": (self.hand.surface.point, -POSITION_BOUND, POSITION_BOUND),
+            "normal_force": (self._normal_force, -FORCE_BOUND, FORCE_BOUND),
+        }
 
     def _evaluate(self):
         tip = self.hand.tip_position()[0]

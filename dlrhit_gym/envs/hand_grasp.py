@@ -87,22 +87,6 @@ class HandGraspEnv(DLRHitEnv):
             self._geom_finger[np.isin(m.geom_bodyid, bodies)] = f
         self._geom_finger[m.geom_bodyid == m.body("palm").id] = self.n
 
-    def _task_obs_components(self):
-        return [
-            ("object_type", 3, 0.0, 1.0),
-            ("object_size", 3, 0.0, 0.1),
-            ("object_start", 3, -POSITION_BOUND, POSITION_BOUND),
-            ("time", 1, 0.0, 1e3),
-        ]
-
-    def _task_privileged_components(self):
-        return [
-            ("object_position", 3, -10.0, 10.0),
-            ("object_quat", 4, -1.0, 1.0),
-            ("object_velocity", 6, -1e3, 1e3),
-            ("support_height", 1, -10.0, 10.0),
-        ]
-
     # ------------------------------------------------------------------ episode
     def _reset_posture(self, rng):
         deg = [self.open_posture["thumb" if f == "thumb" else "other"] for f in self.fingers]
@@ -194,16 +178,24 @@ class HandGraspEnv(DLRHitEnv):
         return int(np.unique(owner[(owner >= 0) & (owner < self.n)]).size), bool(np.any(owner < 0))
 
     # ------------------------------------------------------------------ observation and score
-    def _task_obs(self):
+    def _task_observation(self):
         onehot = np.zeros(3)
         onehot[self.object_kind] = 1.0
-        return np.concatenate([onehot, self.object_half, self.object_start, [self.time]])
+        return {
+            "object_type": (onehot, 0.0, 1.0),
+            "object_size": (self.object_half, 0.0, 0.1),
+            "object_start": (self.object_start, -POSITION_BOUND, POSITION_BOUND),
+            "time": (self.time, 0.0, 1e3),
+        }
 
-    def _task_privileged_obs(self):
+    def _task_privileged_observation(self):
         d = self.data
-        return np.concatenate(
-            [d.qpos[self._qadr : self._qadr + 7], d.qvel[self._dadr : self._dadr + 6], [self.hand.surface.point[2]]]
-        )
+        return {
+            "object_position": (d.qpos[self._qadr : self._qadr + 3], -10.0, 10.0),
+            "object_quat": (d.qpos[self._qadr + 3 : self._qadr + 7], -1.0, 1.0),
+            "object_velocity": (d.qvel[self._dadr : self._dadr + 6], -1e3, 1e3),
+            "support_height": (self.hand.surface.point[2], -10.0, 10.0),
+        }
 
     def _grasp(self) -> tuple[np.ndarray, int, float, bool]:
         """Object position, fingers touching it, how far it fell and whether it is held (no other contact)."""
