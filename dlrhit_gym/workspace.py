@@ -3,6 +3,9 @@ inverse kinematics onto it (used by the envs for goals, x_d bounds and scripted 
 
 from __future__ import annotations
 
+import copy
+
+import mujoco
 import numpy as np
 
 from .hand import Hand
@@ -58,3 +61,33 @@ def solve_ik(hand: Hand, f: int, target, q0, iterations: int = 50, tol: float = 
         dq = J.T @ np.linalg.solve(J @ J.T + 1e-6 * np.eye(3), e)
         q = np.clip(q + dq, lo, hi)
     return q, err
+
+
+class CollisionCheck:
+    """Whether the hand at joint postures q (n,3) comes closer than ``clearance`` [m] to itself or to the
+    scene (surface, objects) as they are placed now: MuJoCo's collision detection on a scratch copy of the
+    model whose geom margins are the clearance (the hand's state is not touched)."""
+
+    def __init__(self, hand: Hand):
+        self.hand = hand
+        self._scratch = None
+
+    def __call__(self, q: np.ndarray, clearance: float = 0.002) -> bool:
+        hand = self.hand
+        if self._scratch is None or self._scratch[2] != clearance:
+            m = copy.deepcopy(hand.model)
+            m.geom_margin[:] = clearance / 2  # MuJoCo adds the margins of the two geoms of a pair
+            self._scratch = (m, mujoco.MjData(m), clearance)
+        m, d, _ = self._scratch
+        for k in ("geom_size", "geom_rbound", "geom_aabb", "geom_contype", "geom_conaffinity"):
+            getattr(m, k)[:] = getattr(hand.model, k)
+        d.qpos[:] = hand.data.qpos
+        d.mocap_pos[:], d.mocap_quat[:] = hand.data.mocap_pos, hand.data.mocap_quat
+        for f in range(hand.n):
+            d.qpos[hand.index.link_qpos[f]] = DISTAL_MAP @ q[f]
+        mujoco.mj_kinematics(m, d)
+        mujoco.mj_collision(m, d)
+        if d.ncon == 0:
+            return False
+        finger = np.isin(m.geom_bodyid, hand.index.link_body.ravel())
+        return bool(np.any(finger[d.contact.geom1] | finger[d.contact.geom2]))

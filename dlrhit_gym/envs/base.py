@@ -68,19 +68,17 @@ A diverging simulation (:class:`~dlrhit_gym.hand.SimulationUnstable`) ends the e
 
 from __future__ import annotations
 
-import copy
 import dataclasses
 import math
 
 import gymnasium as gym
-import mujoco
 import numpy as np
 from gymnasium import spaces
 
 from ..contacts import contact_forces
 from ..hand import Hand, SimulationUnstable
 from ..params import DISTAL_MAP, HandParams
-from ..workspace import fingertip_box, joint_limits
+from ..workspace import CollisionCheck, fingertip_box, joint_limits
 from .controls import CONTROLS, POSITION_BOUND, make_control
 from .randomization import ModelRandomizer
 from .rendering import SceneRenderer
@@ -266,6 +264,7 @@ class DLRHitEnv(gym.Env):
         self._tip_radius = params.geometry.tip_radius
         self._setup()  # may adjust the task's nominal model (e.g. contact friction) before the snapshot
         self._randomizer = ModelRandomizer(self.model, self.hand.index)  # the nominal model: after _setup
+        self._collision_check = CollisionCheck(self.hand)
 
         # --- action space (envs/controls.py)
         self.controller = make_control(self)
@@ -383,25 +382,8 @@ class DLRHitEnv(gym.Env):
         return rng.uniform(self.q_lo + margin * span, self.q_hi - margin * span, size=(self.n, 3))
 
     def posture_collides(self, q: np.ndarray, clearance: float = 0.002) -> bool:
-        """Whether the hand at joint postures ``q`` (n,3) comes closer than ``clearance`` [m] to itself or
-        to the scene (surface, objects) as they are placed now."""
-        if getattr(self, "_scratch", None) is None or self._scratch[2] != clearance:
-            m = copy.deepcopy(self.model)
-            m.geom_margin[:] = clearance / 2  # MuJoCo adds the margins of the two geoms of a pair
-            self._scratch = (m, mujoco.MjData(m), clearance)
-        m, d, _ = self._scratch
-        for k in ("geom_size", "geom_rbound", "geom_aabb", "geom_contype", "geom_conaffinity"):
-            getattr(m, k)[:] = getattr(self.model, k)
-        d.qpos[:] = self.data.qpos
-        d.mocap_pos[:], d.mocap_quat[:] = self.data.mocap_pos, self.data.mocap_quat
-        for f in range(self.n):
-            d.qpos[self.hand.index.link_qpos[f]] = DISTAL_MAP @ q[f]
-        mujoco.mj_kinematics(m, d)
-        mujoco.mj_collision(m, d)
-        if d.ncon == 0:
-            return False
-        finger = np.isin(m.geom_bodyid, self.hand.index.link_body.ravel())
-        return bool(np.any(finger[d.contact.geom1] | finger[d.contact.geom2]))
+        """Whether postures ``q`` (n,3) come within ``clearance`` [m] of the hand or scene (``CollisionCheck``)."""
+        return self._collision_check(q, clearance)
 
     # ------------------------------------------------------------------ spaces and randomisation
     def _make_observation_space(self) -> spaces.Space:
