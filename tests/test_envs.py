@@ -413,3 +413,21 @@ def test_reward_terms_in_info_add_up_to_the_reward(env_id):
         _, reward, _, _, info = env.step(env.action_space.sample())
         terms = [v for k, v in info.items() if k.startswith("reward_")]
         assert terms and sum(terms) == pytest.approx(reward, rel=1e-12, abs=1e-12)
+
+
+def test_task_constants_are_keyword_arguments():
+    env = gym.make("DLRHit/FingerReach-v0", success_distance=1.0, disable_env_checker=True)
+    _, info = env.reset(seed=0)
+    assert env.unwrapped.success_distance == 1.0 and info["is_success"]  # every start is within 1 m
+    _, info = gym.make("DLRHit/FingerReach-v0", disable_env_checker=True).reset(seed=0)
+    assert not info["is_success"]  # the default 2 mm is not met at the start (goals lie ≥ 1 cm away)
+    press = gym.make("DLRHit/FingerPress-v0", force_range=(2.0, 2.0), disable_env_checker=True)
+    _, info = press.reset(seed=0)
+    assert info["target_force"] == 2.0
+    assert "``force_limit``" in type(press.unwrapped).__doc__  # the Arguments table
+    with pytest.raises(ValueError, match="no argument 'force_limt'.*force_limit"):
+        gym.make("DLRHit/FingerPress-v0", force_limt=6.0)
+    with pytest.raises(ValueError, match="force_range must be 2 finite numbers"):
+        gym.make("DLRHit/FingerPress-v0", force_range=(5.0, 1.0))
+    with pytest.raises(ValueError, match="force_limit must be a number"):
+        gym.make("DLRHit/FingerPress-v0", force_limit="high")

@@ -69,6 +69,7 @@ A diverging simulation (:class:`~dlrhit_gym.hand.SimulationUnstable`) ends the e
 from __future__ import annotations
 
 import dataclasses
+import inspect
 import math
 
 import gymnasium as gym
@@ -79,6 +80,7 @@ from ..contacts import contact_forces
 from ..hand import Hand, SimulationUnstable
 from ..params import DISTAL_MAP, HandParams
 from ..workspace import CollisionCheck, fingertip_box, joint_limits
+from .arguments import arguments_table, check_choice, positive, task_value, value_range
 from .controls import CONTROLS, POSITION_BOUND, make_control
 from .randomization import ModelRandomizer
 from .rendering import SceneRenderer
@@ -96,33 +98,6 @@ FINGER_OBS_BOUNDS: dict[str, tuple[float, float]] = {
     "tip_position": (-POSITION_BOUND, POSITION_BOUND),
     "tip_force": (-FORCE_BOUND, FORCE_BOUND),
 }
-
-
-def check_choice(name: str, value, choices) -> None:
-    """ValueError listing the valid choices when ``value`` is not one of them."""
-    if isinstance(value, str) and value in choices:
-        return
-    raise ValueError(f"{name} must be one of {tuple(choices)}, got {value!r}")
-
-
-def _positive(name: str, value) -> float:
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a positive number, got {value!r}") from None
-    if not math.isfinite(v) or v <= 0:
-        raise ValueError(f"{name} must be a positive finite number, got {value!r}")
-    return v
-
-
-def _range(name: str, value) -> tuple[float, float]:
-    try:
-        lo, hi = (float(v) for v in value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a pair (low, high), got {value!r}") from None
-    if not (0 < lo < hi < math.inf):
-        raise ValueError(f"{name} must satisfy 0 < low < high < inf, got {value!r}")
-    return lo, hi
 
 
 class DLRHitEnv(gym.Env):
@@ -154,6 +129,16 @@ class DLRHitEnv(gym.Env):
     """
 
     metadata = {"render_modes": list(RENDER_MODES), "render_fps": 25}
+
+    parameters: dict[str, str] = {}
+    """The task's constants a user may set per instance (``gym.make`` keyword arguments): name → meaning
+    [unit]; their defaults are the class attributes of the same name (an Arguments table is appended to
+    each task's docstring)."""
+
+    def __init_subclass__(cls, **kwargs):
+        super().__init_subclass__(**kwargs)
+        if cls.parameters and cls.__doc__ and "Arguments" not in cls.__doc__:
+            cls.__doc__ = cls.__doc__.rstrip() + "\n" + arguments_table(cls) + "\n"
 
     # --- task description (subclasses override)
     scene: str = "free"
@@ -188,7 +173,16 @@ class DLRHitEnv(gym.Env):
         width: int = 640,
         height: int = 480,
         camera=None,
+        **task_kwargs,
     ):
+        for name, value in task_kwargs.items():  # the task's own constants (its Arguments table)
+            if name not in self.parameters:
+                common = [
+                    k for k in inspect.signature(DLRHitEnv.__init__).parameters if k not in ("self", "task_kwargs")
+                ]
+                accepted = sorted(set(self.parameters) | set(common))
+                raise ValueError(f"{type(self).__name__} has no argument {name!r}; it accepts {accepted}")
+            setattr(self, name, task_value(name, value, getattr(type(self), name)))
         check_choice("control", control, CONTROLS)
         check_choice("impedance_mode", impedance_mode, IMPEDANCE_MODES)
         check_choice("target_mode", target_mode, TARGET_MODES)
@@ -200,9 +194,9 @@ class DLRHitEnv(gym.Env):
         self.control = control
         self.impedance_mode = impedance_mode
         self.target_mode = target_mode
-        self.policy_hz = _positive("policy_hz", policy_hz)
+        self.policy_hz = positive("policy_hz", policy_hz)
         params = params or HandParams()
-        control_hz = _positive("control_hz", params.controller.control_hz if control_hz is None else control_hz)
+        control_hz = positive("control_hz", params.controller.control_hz if control_hz is None else control_hz)
         ticks = control_hz / self.policy_hz
         if abs(ticks - round(ticks)) > 1e-9:
             raise ValueError(f"policy_hz must divide control_hz={control_hz:g}, got {policy_hz}")
@@ -210,12 +204,12 @@ class DLRHitEnv(gym.Env):
         self.dt = 1.0 / self.policy_hz
         self.randomize = bool(randomize)
         self.privileged = bool(privileged)
-        self.stiffness_range = _range("stiffness_range", stiffness_range)
-        self.damping_range = _range("damping_range", damping_range)
-        self.max_target_step = _positive("max_target_step", max_target_step)
-        self.max_joint_step = _positive("max_joint_step", max_joint_step)
-        self.joint_kp = _positive("joint_kp", joint_kp)
-        self.joint_kd = _positive("joint_kd", joint_kd)
+        self.stiffness_range = value_range("stiffness_range", stiffness_range)
+        self.damping_range = value_range("damping_range", damping_range)
+        self.max_target_step = positive("max_target_step", max_target_step)
+        self.max_joint_step = positive("max_joint_step", max_joint_step)
+        self.joint_kp = positive("joint_kp", joint_kp)
+        self.joint_kd = positive("joint_kd", joint_kd)
         k0 = self.default_stiffness if stiffness is None else stiffness
         try:
             k0 = np.broadcast_to(np.asarray(k0, dtype=float), (3,)).copy()
@@ -224,7 +218,7 @@ class DLRHitEnv(gym.Env):
         if not np.all(np.isfinite(k0)) or np.any(k0 <= 0):
             raise ValueError(f"stiffness must be positive and finite [N/m], got {stiffness!r}")
         self.fixed_stiffness = k0
-        self.fixed_damping_ratio = _positive(
+        self.fixed_damping_ratio = positive(
             "damping_ratio", params.controller.damping_ratio if damping_ratio is None else damping_ratio
         )
 

@@ -55,6 +55,15 @@ class FingerPressEnv(DLRHitEnv):
     wall_distance = 0.011  # m, nominal pad–wall distance (the paper's Fig. 3)
     wall_shift = 0.004  # m, ± along the normal
     max_tilt = np.deg2rad(15.0)
+    parameters = {
+        "force_range": "target normal force F* drawn from [N]",
+        "force_tolerance": "the band |F_n − F*| of success [N]",
+        "hold_seconds": "time in the band that success needs [s]",
+        "force_limit": "largest normal force allowed [N]",
+        "wall_distance": "nominal pad–wall distance at reset [m] (Fig. 3)",
+        "wall_shift": "wall shifted by up to ± this along its normal [m]",
+        "max_tilt": "wall tilted by up to this [rad]",
+    }
     # side-on to the wall (whose normal is about world +x): the pad, the wall face and the contact in view
     camera_config = {"lookat": (0.15, 0.04, 0.135), "distance": 0.15, "azimuth": 90.0, "elevation": -10.0}
 

@@ -33,6 +33,9 @@ class FingerReachEnv(DLRHitEnv):
     episode_seconds = 2.0
     default_stiffness = 500.0
     success_distance = 0.002
+    parameters = {
+        "success_distance": "fingertip–goal distance of success [m]",
+    }
     camera_config = {"lookat": (0.14, 0.045, 0.14), "distance": 0.28, "azimuth": 100.0, "elevation": -15.0}
 
     def _reset_task(self, rng, options):

@@ -60,6 +60,20 @@ class FingerSlideEnv(DLRHitEnv):
     max_turn = np.deg2rad(8.0)
     hover = 0.008  # m above the start point at reset
     contact_friction = 0.5  # sliding friction of the table (it sets the contact's: HandParams.contact)
+    parameters = {
+        "target_force_value": "normal force F* to hold [N]",
+        "force_tolerance": "the force band ±[N]",
+        "goal_tolerance": "in-plane distance to the goal of success [m]",
+        "band_fraction_required": "fraction of force samples in the band that success needs",
+        "wiped_fraction_required": "fraction of the stroke wiped in the band that success needs",
+        "table_height": "world z of the table top drawn from [m]",
+        "stroke_length": "stroke length L drawn from [m]",
+        "stroke_centre_x": "world x of the stroke centre drawn from [m]",
+        "stroke_centre_y": "world y of the stroke centre drawn from [m]",
+        "max_turn": "stroke direction turned by up to this [rad]",
+        "hover": "height of the fingertip above the start point at reset [m]",
+        "contact_friction": "sliding friction of the table",
+    }
     camera_config = {"lookat": (0.12, 0.04, 0.12), "distance": 0.24, "azimuth": 135.0, "elevation": -25.0}
 
     def _setup(self):

@@ -73,6 +73,18 @@ class HandGraspEnv(DLRHitEnv):
     grip_below_top = 0.012  # m: cylinders and boxes are pinched this far below their top — a wall higher
     # up would meet the medial links first (9 mm radius against the fingertips' 7 mm)
     mass_range = (0.03, 0.1)  # kg
+    parameters = {
+        "drop_time": "when the support drops [s]",
+        "drop_distance": "how far the support drops [m]",
+        "push_window": "the push starts within [s]",
+        "push_duration": "length of the push [s]",
+        "push_scale": "push force drawn from, times the object's weight",
+        "hold_seconds": "time held after the drop that success needs [s]",
+        "force_limit": "largest fingertip force allowed [N]",
+        "max_fall": "the object may sink by at most this and count as held [m]",
+        "lost_distance": "the displacement penalty saturates here [m]",
+        "mass_range": "object mass drawn from [kg]",
+    }
     open_posture = {"thumb": (-15.0, 35.0, 50.0), "other": (0.0, 10.0, 10.0)}  # deg: thumb tucked under the palm
     camera_config = {"lookat": (0.165, -0.005, 0.12), "distance": 0.3, "azimuth": 160.0, "elevation": -20.0}
 

@@ -47,6 +47,10 @@ class HandReachEnv(DLRHitEnv):
     default_stiffness = 500.0
     distance_threshold = 0.01
     goal_clearance = 0.003
+    parameters = {
+        "distance_threshold": "15-D fingertip distance of success [m]",
+        "goal_clearance": "least distance between fingers in a goal posture [m]",
+    }
     camera_config = {"lookat": (0.15, 0.0, 0.15), "distance": 0.35, "azimuth": 150.0, "elevation": -25.0}
 
     def __init__(self, reward_type: str = "sparse", **kwargs):

@@ -1,0 +1,70 @@
+"""Checks of the envs' keyword arguments (a ValueError naming the argument and what it accepts) and the
+Arguments table of each task's docstring."""
+
+from __future__ import annotations
+
+import math
+
+
+def _fmt_default(value) -> str:
+    if isinstance(value, tuple):
+        return "(" + ", ".join(f"{float(x):.6g}" for x in value) + ")"
+    return f"{float(value):.6g}"
+
+
+def task_value(name: str, value, default):
+    """``value`` of a task argument, checked against the kind of its ``default`` (a number or a range)."""
+    try:
+        v = tuple(float(x) for x in value) if isinstance(default, tuple) else float(value)
+    except (TypeError, ValueError):
+        kind = f"{len(default)} numbers" if isinstance(default, tuple) else "a number"
+        raise ValueError(f"{name} must be {kind} (default {default!r}), got {value!r}") from None
+    if isinstance(v, tuple):
+        if len(v) != len(default) or not all(map(math.isfinite, v)) or list(v) != sorted(v):
+            raise ValueError(
+                f"{name} must be {len(default)} finite numbers, low to high (default {default!r}), got {value!r}"
+            )
+        return v
+    if not math.isfinite(v):
+        raise ValueError(f"{name} must be a finite number (default {default!r}), got {value!r}")
+    return v
+
+
+def check_choice(name: str, value, choices) -> None:
+    """ValueError listing the valid choices when ``value`` is not one of them."""
+    if isinstance(value, str) and value in choices:
+        return
+    raise ValueError(f"{name} must be one of {tuple(choices)}, got {value!r}")
+
+
+def positive(name: str, value) -> float:
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a positive number, got {value!r}") from None
+    if not math.isfinite(v) or v <= 0:
+        raise ValueError(f"{name} must be a positive finite number, got {value!r}")
+    return v
+
+
+def value_range(name: str, value) -> tuple[float, float]:
+    try:
+        lo, hi = (float(v) for v in value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a pair (low, high), got {value!r}") from None
+    if not (0 < lo < hi < math.inf):
+        raise ValueError(f"{name} must satisfy 0 < low < high < inf, got {value!r}")
+    return lo, hi
+
+
+def arguments_table(cls) -> str:
+    """The reStructuredText Arguments table of a task class: its ``parameters`` with their defaults."""
+    rows = [(f"``{k}``", _fmt_default(getattr(cls, k)), v) for k, v in cls.parameters.items()]
+    w = [max(len(r[i]) for r in [*rows, ("argument", "default", "")]) for i in range(2)]
+    rule = f"    {'=' * w[0]}  {'=' * w[1]}  {'=' * 60}"
+    lines = ["", "    Arguments (``gym.make`` keyword arguments; the common ones: :class:`DLRHitEnv`)", "", rule]
+    lines.append(f"    {'argument':<{w[0]}}  {'default':<{w[1]}}  meaning")
+    lines.append(rule)
+    lines += [f"    {a:<{w[0]}}  {d:<{w[1]}}  {m}" for a, d, m in rows]
+    lines.append(rule)
+    return "\n".join(lines)
