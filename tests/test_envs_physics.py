@@ -415,3 +415,15 @@ def test_success_evaluation_has_no_side_effects():
     assert info["support_dropped"] and info["held_time"] > 0, "the scripted grasp does not hold at 2 s"
     first, second = u._evaluate(), u._evaluate()
     assert first[0] == second[0] and first[2]["held_time"] == second[2]["held_time"] == info["held_time"]
+
+
+def test_throughput_benchmark_writes_json_beside_its_table(tmp_path):
+    import json
+
+    from dlrhit_gym.bench.throughput import main
+
+    out = tmp_path / "throughput.json"
+    main(["--seconds", "0.05", "--repeats", "1", "--no-envs", "--json", str(out)])
+    data = json.loads(out.read_text())
+    assert [r["fingers"] for r in data["ticks"]] == [1, 5]
+    assert all(r["tick_us"] > 0 and r["mj_step_us"] > 0 for r in data["ticks"]) and data["mujoco"]
