@@ -214,6 +214,9 @@ class Hand:
         self._ext_force = np.zeros((n, 3))
         self._warnings = self._warning_count()
         self.unstable_reason: str | None = None
+        # the kernel's named tuples: the plant's springs as they are at reset, the state arrays of this reset
+        self._plant, self._state, self._chains = self._kernel_plant(), self._kernel_state(), self.chains.compiled()
+        self._constants = None  # built at the next run from the params then (a new params object rebuilds it)
         if self.scene != "free":
             self._place_default_surface()
 
@@ -303,33 +306,11 @@ class Hand:
         self._mode = _kernel.MODE_MOTOR_TORQUE
 
     # ------------------------------------------------------------------ simulation
-    def run(self, duration: float, record: bool = False) -> Trace | None:
-        """Advance ``duration`` simulated seconds; with ``record`` return a per-tick :class:`Trace`.
-
-        Raises :class:`SimulationUnstable` if the simulation diverges (reset the hand afterwards).
-        """
-        if self.unstable_reason is not None:
-            raise SimulationUnstable(f"simulation is unstable ({self.unstable_reason}); call reset()")
-        try:
-            duration = float(duration)
-        except (TypeError, ValueError):
-            raise ValueError(f"duration must be a number of seconds, got {duration!r}") from None
-        if not np.isfinite(duration) or duration < 0:
-            raise ValueError(f"duration must be finite and >= 0, got {duration}")
-        n_ticks = int(round(duration * self.control_hz))
-        if n_ticks == 0:
-            return None
-        m, d, ix, ch, p = self.model, self.data, self.index, self.chains, self.params
-        s, o, c = p.sensors, p.observer, p.controller
-        noise = torque_noise(self._rng, n_ticks, (3 * self.n,), 0.0 if s.perfect else s.torque_noise)
-        res = 0.0 if s.perfect else s.encoder_resolution
-        r_meas = np.array([max(res * res / 12.0, 1e-14), max((0.0 if s.perfect else s.torque_noise) ** 2, 1e-10)])
-        q_proc = np.array([0.0, o.velocity_process, o.torque_process, o.viscous_process, o.coulomb_process])
-        tc = c.target_time_constant
-        alpha = 1.0 if tc <= 0 else self.dt / (tc + self.dt)
-        n_log = n_ticks if record else 0
+    def _kernel_plant(self) -> _kernel.Plant:
+        """The plant as the kernel takes it: views of MjData, indices, the springs and torque limits now."""
+        m, d, ix = self.model, self.data, self.index
         lo, hi = m.actuator_ctrlrange[ix.actuator.ravel()].T
-        plant = _kernel.Plant(
+        return _kernel.Plant(
             m._address,
             d._address,
             self.n_sub,
@@ -349,7 +330,16 @@ class Hand:
             np.ascontiguousarray(lo),
             np.ascontiguousarray(hi),
         )
-        const = _kernel.Constants(
+
+    def _kernel_constants(self) -> _kernel.Constants:
+        """What the controller knows and how it is tuned (from ``params``)."""
+        s, o, c = self.params.sensors, self.params.observer, self.params.controller
+        res = 0.0 if s.perfect else s.encoder_resolution
+        r_meas = np.array([max(res * res / 12.0, 1e-14), max((0.0 if s.perfect else s.torque_noise) ** 2, 1e-10)])
+        q_proc = np.array([0.0, o.velocity_process, o.torque_process, o.viscous_process, o.coulomb_process])
+        tc = c.target_time_constant
+        alpha = 1.0 if tc <= 0 else self.dt / (tc + self.dt)
+        return _kernel.Constants(
             self.dt,
             COUPLING,
             L_INV,
@@ -367,19 +357,10 @@ class Hand:
             alpha,
             c.max_target_rate * self.dt,
         )
-        cmd = _kernel.Command(
-            self._mode,
-            self._xd_cmd,
-            self._K_cmd,
-            self._xi_cmd,
-            self._pos_cmd,
-            self._kp,
-            self._kd,
-            self._torque_cmd,
-            self._ext_force,
-            bool(np.any(self._ext_force)),
-        )
-        state = _kernel.State(
+
+    def _kernel_state(self) -> _kernel.State:
+        """The controller's state arrays (updated in place by the kernel)."""
+        return _kernel.State(
             self._ekf_x,
             self._ekf_P,
             self._theta_prev,
@@ -394,13 +375,49 @@ class Hand:
             self._tau_s,
             self._x_theta,
         )
+
+    def run(self, duration: float, record: bool = False) -> Trace | None:
+        """Advance ``duration`` simulated seconds; with ``record`` return a per-tick :class:`Trace`.
+
+        Raises :class:`SimulationUnstable` if the simulation diverges (reset the hand afterwards).
+        """
+        if self.unstable_reason is not None:
+            raise SimulationUnstable(f"simulation is unstable ({self.unstable_reason}); call reset()")
+        try:
+            duration = float(duration)
+        except (TypeError, ValueError):
+            raise ValueError(f"duration must be a number of seconds, got {duration!r}") from None
+        if not np.isfinite(duration) or duration < 0:
+            raise ValueError(f"duration must be finite and >= 0, got {duration}")
+        n_ticks = int(round(duration * self.control_hz))
+        if n_ticks == 0:
+            return None
+        m, d, s = self.model, self.data, self.params.sensors
+        noise = torque_noise(self._rng, n_ticks, (3 * self.n,), 0.0 if s.perfect else s.torque_noise)
+        n_log = n_ticks if record else 0
+        if self._constants is None or self._constants_for is not self.params:
+            self._constants, self._constants_for = self._kernel_constants(), self.params
+        cmd = _kernel.Command(
+            self._mode,
+            self._xd_cmd,
+            self._K_cmd,
+            self._xi_cmd,
+            self._pos_cmd,
+            self._kp,
+            self._kd,
+            self._torque_cmd,
+            self._ext_force,
+            bool(np.any(self._ext_force)),
+        )
         log = _kernel.Log(
             1 if record else 0,
             np.zeros((n_log, 3 * self.n, len(_kernel.MOTOR_LOG))),
             np.zeros((n_log, self.n, len(_kernel.FINGER_LOG), 3)),
         )
         t0 = d.time
-        status, done = _kernel.run_ticks(n_ticks, noise, plant, ch.compiled(), const, cmd, state, log)
+        status, done = _kernel.run_ticks(
+            n_ticks, noise, self._plant, self._chains, self._constants, cmd, self._state, log
+        )
         mujoco.mj_forward(m, d)
         if status != _kernel.STATUS_OK:
             self.unstable_reason = f"a velocity above {_kernel.VELOCITY_LIMIT:g} rad/s (m/s) or not finite"
