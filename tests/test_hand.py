@@ -245,7 +245,12 @@ def test_compiled_functions_take_few_named_arguments():
     for mod in pkgutil.walk_packages(dlrhit_gym.__path__, "dlrhit_gym."):
         if mod.name.split(".")[1] in ("agents", "assets"):
             continue
-        for name, obj in vars(importlib.import_module(mod.name)).items():
+        try:
+            module = importlib.import_module(mod.name)
+        except ModuleNotFoundError as e:  # a module of an optional extra (rl) that is not installed
+            assert e.name in ("stable_baselines3", "torch"), e
+            continue
+        for name, obj in vars(module).items():
             if isinstance(obj, CPUDispatcher) and obj.py_func.__module__ == mod.name:
                 found[f"{mod.name}.{name}"] = len(inspect.signature(obj.py_func).parameters)
     assert "dlrhit_gym._kernel.run_ticks" in found and "dlrhit_gym.force_estimate.force_estimates" in found
