@@ -15,15 +15,14 @@ def contact_forces(model: mujoco.MjModel, data: mujoco.MjData, geoms) -> np.ndar
     """
     geoms = np.asarray(geoms)
     out = np.zeros((len(geoms), 3))
-    d = data
-    if d.ncon == 0:
+    if data.ncon == 0:
         return out
-    con = d.contact
+    con = data.contact
     g1, g2, adr, dim = con.geom1, con.geom2, con.efc_address, con.dim
     if model.opt.cone != mujoco.mjtCone.mjCONE_ELLIPTIC:  # pyramidal: let MuJoCo convert
         f6 = np.zeros(6)
-        for k in range(d.ncon):
-            mujoco.mj_contactForce(model, d, k, f6)
+        for k in range(data.ncon):
+            mujoco.mj_contactForce(model, data, k, f6)
             fw = con.frame[k].reshape(3, 3).T @ f6[:3]
             out[geoms == g2[k]] += fw
             out[geoms == g1[k]] -= fw
@@ -32,7 +31,7 @@ def contact_forces(model: mujoco.MjModel, data: mujoco.MjData, geoms) -> np.ndar
     if not np.any(ok):
         return out
     idx = adr[ok, None] + np.arange(3)
-    f_local = d.efc_force[np.minimum(idx, d.nefc - 1)]
+    f_local = data.efc_force[np.minimum(idx, data.nefc - 1)]
     f_local[dim[ok] < 3, 1:] = 0.0  # frictionless contacts carry the normal force only
     fw = np.einsum("kji,kj->ki", con.frame[ok].reshape(-1, 3, 3), f_local)  # force of geom1 on geom2
     on2 = g2[ok][None, :] == geoms[:, None]

@@ -98,6 +98,7 @@ FINGER_OBS_BOUNDS: dict[str, tuple[float, float]] = {
     "tip_position": (-POSITION_BOUND, POSITION_BOUND),
     "tip_force": (-FORCE_BOUND, FORCE_BOUND),
 }
+TRUE_FINGER_BOUNDS = {"tip_position": POSITION_BOUND, "tip_force": FORCE_BOUND}  # privileged, ± these
 
 
 class DLRHitEnv(gym.Env):
@@ -266,18 +267,29 @@ class DLRHitEnv(gym.Env):
         self.action_space = spaces.Box(-1.0, 1.0, shape=(self.action_per_finger * self.n,), dtype=np.float32)
 
         # --- observation layout
-        # --- observation layout: the named parts of one (dry) reset give names, sizes and bounds
+        # --- observation layout: the base's per-finger parts, then the task's named parts of one dry reset
         self._force_sampling(control_hz)
         self._reset_episode(np.random.default_rng(0), None)
+        cmd_lo, cmd_hi = zip(*self.controller.command_bounds, strict=True)
+        finger_parts = [*FINGER_OBS_BOUNDS.items(), ("command", (cmd_lo, cmd_hi))]
+        task, privileged = self._task_observation(), self._task_privileged_observation() if self.privileged else {}
+        parts = [
+            (f"{f}/{c}", lo, hi, 3 if c != "command" else len(cmd_lo))
+            for f in self.fingers
+            for c, (lo, hi) in finger_parts
+        ]
+        parts += [(k, lo, hi, int(np.size(v))) for k, (v, lo, hi) in task.items()]
+        if self.privileged:
+            parts += [(f"{f}/true_{c}", -b, b, 3) for f in self.fingers for c, b in TRUE_FINGER_BOUNDS.items()]
+            parts += [(k, lo, hi, int(np.size(v))) for k, (v, lo, hi) in privileged.items()]
         self.observation_layout: dict[str, slice] = {}
         lows, highs, pos = [], [], 0
-        for name, (value, lo, hi) in self._observation_parts().items():
-            size = int(np.size(value))
+        for name, lo, hi, size in parts:
             self.observation_layout[name] = slice(pos, pos + size)
             lows.append(np.broadcast_to(np.asarray(lo, float), (size,)))
             highs.append(np.broadcast_to(np.asarray(hi, float), (size,)))
             pos += size
-        self._part_names = tuple(self.observation_layout)
+        self._task_names, self._privileged_names = tuple(task), tuple(privileged)
         self.obs_size = pos
         self.obs_low, self.obs_high = np.concatenate(lows), np.concatenate(highs)
         self.observation_space = self._make_observation_space()
@@ -517,42 +529,35 @@ class DLRHitEnv(gym.Env):
         """Net contact force (k,3) [N, world] on each geom of ``geoms`` from all its contacts."""
         return contact_forces(self.model, self.data, geoms)
 
-    def _observation_parts(self) -> dict[str, tuple]:
-        """Every named part of the observation, in order: name → (value, low, high).  Per finger what the
-        hand senses and its command, then the task's extras, then (``privileged``) the true state."""
-        h = self.hand
-        per_finger = {
-            "motor_position": h.encoder_positions(),
-            "motor_velocity": h.velocity_estimate(),
-            "joint_torque": h.joint_torques(),
-            "tip_position": h.controller_tip_position(),
-            "tip_force": self.force_estimates(),
-        }
-        cmd = self.controller.command_obs()
-        cmd_lo, cmd_hi = zip(*self.controller.command_bounds, strict=True)
-        parts = {}
-        for f, name in enumerate(self.fingers):
-            for c, values in per_finger.items():
-                parts[f"{name}/{c}"] = (values[f], *FINGER_OBS_BOUNDS[c])
-            parts[f"{name}/command"] = (cmd[f], cmd_lo, cmd_hi)
-        parts.update(self._task_observation())
-        if self.privileged:
-            tips = h.tip_position()
-            for f, name in enumerate(self.fingers):
-                parts[f"{name}/true_tip_position"] = (tips[f], -POSITION_BOUND, POSITION_BOUND)
-                parts[f"{name}/true_tip_force"] = (self._forces[f], -FORCE_BOUND, FORCE_BOUND)
-            parts.update(self._task_privileged_observation())
-        return parts
-
     def _get_obs(self) -> np.ndarray:
-        parts = self._observation_parts()
-        if tuple(parts) != self._part_names:
-            raise RuntimeError(f"the observation's parts changed: {tuple(parts)} != {self._part_names}")
-        obs = np.concatenate([np.ravel(v) for v, _, _ in parts.values()])
+        """Per finger what the hand senses and its command, then the task's extras, then (``privileged``)
+        the true state: flattened in the order of :attr:`observation_layout`."""
+        h = self.hand
+        fingers = np.hstack(
+            [
+                h.encoder_positions(),
+                h.velocity_estimate(),
+                h.joint_torques(),
+                h.controller_tip_position(),
+                self.force_estimates(),
+                self.controller.command_obs(),
+            ]
+        )
+        parts = [fingers.ravel(), *self._task_values(self._task_observation(), self._task_names)]
+        if self.privileged:
+            parts.append(np.hstack([h.tip_position(), self._forces]).ravel())
+            parts += self._task_values(self._task_privileged_observation(), self._privileged_names)
+        obs = np.concatenate(parts)
         if not np.all(np.isfinite(obs)):
             raise SimulationUnstable("non-finite sensor readings")
         # the bounds are generous physical limits; clipping only acts on a state about to diverge
         return np.clip(obs, self.obs_low, self.obs_high)
+
+    @staticmethod
+    def _task_values(named: dict[str, tuple], names: tuple[str, ...]) -> list[np.ndarray]:
+        if tuple(named) != names:
+            raise RuntimeError(f"the task's observation parts changed: {tuple(named)} != {names}")
+        return [np.ravel(v) for v, _, _ in named.values()]
 
     def _info(self, task_info: dict, finite: bool = True) -> dict:
         info = {

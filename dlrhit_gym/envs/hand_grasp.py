@@ -217,11 +217,12 @@ class HandGraspEnv(DLRHitEnv):
         return pos, n_fingers, fall, n_fingers >= 2 and not other and fall <= self.max_fall
 
     def _track(self):
-        held = self._grasp()[3]
+        self._grasp_now = self._grasp()  # once per step: _evaluate reads it
+        held = self._grasp_now[3]
         self._held_steps = self._held_steps + 1 if (held and self.support_dropped) else 0
 
     def _evaluate(self):
-        pos, n_fingers, fall, held = self._grasp()
+        pos, n_fingers, fall, held = self._grasp_now
         after_drop = self.support_dropped
         success = after_drop and self._held_steps >= self._hold_steps and self._peak <= self.force_limit
         reward, terms = self.reward_from_terms(
