@@ -235,6 +235,7 @@
     <jointpos name="thumb_encoder_b" joint="thumb_motor_b"/>
     <tendonpos name="thumb_deflection_b" tendon="thumb_spring_b"/>
     <framepos name="thumb_tip_pos" objtype="site" objname="thumb_tip"/>
+    <contact name="thumb_tip_force" geom1="thumb_tip" data="force" reduce="netforce" num="1"/>
     <jointpos name="index_encoder_middle" joint="index_motor_middle"/>
     <tendonpos name="index_deflection_middle" tendon="index_spring_middle"/>
     <jointpos name="index_encoder_a" joint="index_motor_a"/>
@@ -242,6 +243,7 @@
     <jointpos name="index_encoder_b" joint="index_motor_b"/>
     <tendonpos name="index_deflection_b" tendon="index_spring_b"/>
     <framepos name="index_tip_pos" objtype="site" objname="index_tip"/>
+    <contact name="index_tip_force" geom1="index_tip" data="force" reduce="netforce" num="1"/>
     <jointpos name="middle_encoder_middle" joint="middle_motor_middle"/>
     <tendonpos name="middle_deflection_middle" tendon="middle_spring_middle"/>
     <jointpos name="middle_encoder_a" joint="middle_motor_a"/>
@@ -249,6 +251,7 @@
     <jointpos name="middle_encoder_b" joint="middle_motor_b"/>
     <tendonpos name="middle_deflection_b" tendon="middle_spring_b"/>
     <framepos name="middle_tip_pos" objtype="site" objname="middle_tip"/>
+    <contact name="middle_tip_force" geom1="middle_tip" data="force" reduce="netforce" num="1"/>
     <jointpos name="ring_encoder_middle" joint="ring_motor_middle"/>
     <tendonpos name="ring_deflection_middle" tendon="ring_spring_middle"/>
     <jointpos name="ring_encoder_a" joint="ring_motor_a"/>
@@ -256,6 +259,7 @@
     <jointpos name="ring_encoder_b" joint="ring_motor_b"/>
     <tendonpos name="ring_deflection_b" tendon="ring_spring_b"/>
     <framepos name="ring_tip_pos" objtype="site" objname="ring_tip"/>
+    <contact name="ring_tip_force" geom1="ring_tip" data="force" reduce="netforce" num="1"/>
     <jointpos name="little_encoder_middle" joint="little_motor_middle"/>
     <tendonpos name="little_deflection_middle" tendon="little_spring_middle"/>
     <jointpos name="little_encoder_a" joint="little_motor_a"/>
@@ -263,5 +267,6 @@
     <jointpos name="little_encoder_b" joint="little_motor_b"/>
     <tendonpos name="little_deflection_b" tendon="little_spring_b"/>
     <framepos name="little_tip_pos" objtype="site" objname="little_tip"/>
+    <contact name="little_tip_force" geom1="little_tip" data="force" reduce="netforce" num="1"/>
   </sensor>
 </mujoco>

@@ -18,7 +18,7 @@ from numba import njit, types
 
 from .friction import friction_torque
 from .impedance import cartesian_inertia, double_diagonalization, impedance_torque, torque_loop
-from .kinematics import finger_fk, fold_distal, gravity_equilibrium_step, link_dynamics, point_jacobian
+from .kinematics import finger_fk, gravity_equilibrium_step, link_gravity, link_inertia, point_jacobian
 from .linalg3 import matmul, matTvec
 from .observer import ekf_update, finite_difference
 from .sensors import quantize
@@ -63,12 +63,14 @@ class Plant(NamedTuple):
     xfrc_applied: np.ndarray
     site_xpos: np.ndarray
     xipos: np.ndarray
+    sensordata: np.ndarray
     motor_qpos: np.ndarray  # (n,3)
     link_qpos: np.ndarray  # (n,4)
     motor_dof: np.ndarray  # (n,3)
     actuator: np.ndarray  # (n,3)
     tip_site: np.ndarray  # (n,)
     distal_body: np.ndarray  # (n,)
+    tip_force_adr: np.ndarray  # (n,) sensordata address of each fingertip's contact sensor (net force)
     spring_stiffness: np.ndarray  # (3n,) the plant's K (the torque sensors measure these springs)
     ctrl_lo: np.ndarray  # (3n,)
     ctrl_hi: np.ndarray  # (3n,)
@@ -93,6 +95,7 @@ class Constants(NamedTuple):
     friction_on: bool
     alpha: float  # first-order command filter gain per tick
     max_step: float  # m per tick, the rate limit on x_d
+    damping_every: int  # ticks between two damping designs (M, Λ, double diagonalization); D_x held between
 
 
 class Command(NamedTuple):
@@ -126,6 +129,8 @@ class State(NamedTuple):
     tau_m_last: np.ndarray  # (3n,) last motor torques
     tau_s: np.ndarray  # (3n,) last torque-sensor readings
     x_theta: np.ndarray  # (n,3) x(q̄(θ))
+    D: np.ndarray  # (n,3,3) D_x of the last damping design
+    design_countdown: np.ndarray  # (1,) int64, ticks until the next damping design (0: at the next tick)
 
 
 MOTOR_LOG = (
@@ -154,16 +159,96 @@ class Log(NamedTuple):
     finger: np.ndarray  # (T, n, len(FINGER_LOG), 3)
 
 
+class Samples(NamedTuple):
+    """TRUE fingertip contact forces and pad positions, sampled every ``every`` ticks (0: never) at the end of
+    the tick: the net force of MuJoCo's contact sensor (the force that acted during the tick's last physics
+    step, on the finger) and the pad site."""
+
+    every: int
+    force: np.ndarray  # (S, n, 3) [N], world frame
+    tip: np.ndarray  # (S, n, 3) [m]
+
+
 @njit(cache=True, nogil=True)  # releases the GIL: hands in threads step in parallel (envs.vector)
-def run_ticks(n_ticks, noise, plant, ch, const, cmd, st, log):
+def run_ticks(n_ticks, noise, plant, ch, const, cmd, st, log, samples):
     """Advance ``n_ticks`` control ticks of ``plant.n_sub`` physics steps each; returns (status, ticks done).
 
     ``noise`` (n_ticks, 3n): torque-sensor noise; ``plant`` :class:`Plant`, ``ch`` the controller's
     :class:`~dlrhit_gym.kinematics.ChainArrays`, ``const`` :class:`Constants`, ``cmd`` :class:`Command`,
-    ``st`` :class:`State` (updated in place), ``log`` :class:`Log`.  Arrays are per finger ``(n, ...)`` or
-    per motor ``(3n, ...)`` (motor ``3 f + m``).
+    ``st`` :class:`State` (updated in place), ``log`` :class:`Log`, ``samples`` :class:`Samples`.  Arrays
+    are per finger ``(n, ...)`` or per motor ``(3n, ...)`` (motor ``3 f + m``).
     """
-    n = plant.motor_qpos.shape[0]
+    # every field bound once: a field read inside the loop would be reference-counted at each use
+    cmd_K = cmd.K
+    cmd_ext_force = cmd.ext_force
+    cmd_ext_on = cmd.ext_on
+    cmd_kd = cmd.kd
+    cmd_kp = cmd.kp
+    cmd_mode = cmd.mode
+    cmd_position = cmd.position
+    cmd_torque = cmd.torque
+    cmd_xd = cmd.xd
+    cmd_xi = cmd.xi
+    const_L = const.L
+    const_L_inv = const.L_inv
+    const_alpha = const.alpha
+    const_b_motor = const.b_motor
+    const_b_scaled = const.b_scaled
+    const_compliance = const.compliance
+    const_damping_every = const.damping_every
+    const_dt = const.dt
+    const_encoder_resolution = const.encoder_resolution
+    const_fric_fixed = const.fric_fixed
+    const_friction_on = const.friction_on
+    const_max_step = const.max_step
+    const_q_proc = const.q_proc
+    const_r_meas = const.r_meas
+    const_sign_band = const.sign_band
+    const_singularity_damping = const.singularity_damping
+    const_use_ekf = const.use_ekf
+    log_every = log.every
+    log_finger = log.finger
+    log_motor = log.motor
+    plant_actuator = plant.actuator
+    plant_ctrl = plant.ctrl
+    plant_ctrl_hi = plant.ctrl_hi
+    plant_ctrl_lo = plant.ctrl_lo
+    plant_data_address = plant.data_address
+    plant_distal_body = plant.distal_body
+    plant_link_qpos = plant.link_qpos
+    plant_model_address = plant.model_address
+    plant_motor_dof = plant.motor_dof
+    plant_motor_qpos = plant.motor_qpos
+    plant_n_sub = plant.n_sub
+    plant_qpos = plant.qpos
+    plant_qvel = plant.qvel
+    plant_sensordata = plant.sensordata
+    plant_site_xpos = plant.site_xpos
+    plant_spring_stiffness = plant.spring_stiffness
+    plant_tip_force_adr = plant.tip_force_adr
+    plant_tip_site = plant.tip_site
+    plant_xfrc_applied = plant.xfrc_applied
+    plant_xipos = plant.xipos
+    samples_every = samples.every
+    samples_force = samples.force
+    samples_tip = samples.tip
+    st_D = st.D
+    st_Kx = st.Kx
+    st_design_countdown = st.design_countdown
+    st_eig_warm = st.eig_warm
+    st_ekf_P = st.ekf_P
+    st_ekf_x = st.ekf_x
+    st_gq = st.gq
+    st_qbar = st.qbar
+    st_tau_m_last = st.tau_m_last
+    st_tau_s = st.tau_s
+    st_theta_prev = st.theta_prev
+    st_vel_est = st.vel_est
+    st_x_theta = st.x_theta
+    st_xd = st.xd
+    st_xi = st.xi
+    ch_mass, ch_inertia, ch_gravity = ch.mass, ch.inertia, ch.gravity
+    n = plant_motor_qpos.shape[0]
     nm = 3 * n
     theta_meas = np.empty(nm)
     tau_drive = np.empty(nm)
@@ -175,10 +260,10 @@ def run_ticks(n_ticks, noise, plant, ch, const, cmd, st, log):
     A = np.empty((4, 3))
     C = np.empty((3, 3))
     x = np.empty(3)
-    J4 = np.empty((3, 4))
+    J4 = np.empty((1, 3, 4))
     Jc = np.empty((3, 3, 4))
     work = np.empty((7, 3, 3))
-    IA = np.empty((4, 3))
+    IA = np.empty((3, 4, 3))
     J3 = np.empty((3, 3))
     Jth = np.empty((3, 3))
     q4 = np.empty(4)
@@ -187,148 +272,165 @@ def run_ticks(n_ticks, noise, plant, ch, const, cmd, st, log):
     M4 = np.empty((4, 4))
     M3 = np.empty((3, 3))
     Lam = np.empty((3, 3))
-    D = np.empty((3, 3))
     n_log = 0
     for t in range(n_ticks):
         # --- sensors: encoders (quantized) and joint torque sensors K (θ − L q) + noise
         for f in range(n):
             for m in range(3):
                 i = 3 * f + m
-                th = plant.qpos[plant.motor_qpos[f, m]]
+                th = plant_qpos[plant_motor_qpos[f, m]]
                 lq = 0.0
                 for c in range(3):
-                    lq += const.L[m, c] * plant.qpos[plant.link_qpos[f, c]]
-                st.tau_s[i] = plant.spring_stiffness[i] * (th - lq) + noise[t, i]
-                theta_meas[i] = quantize(th, const.encoder_resolution)
-                tau_drive[i] = st.tau_m_last[i] - st.tau_s[i]
+                    lq += const_L[m, c] * plant_qpos[plant_link_qpos[f, c]]
+                st_tau_s[i] = plant_spring_stiffness[i] * (th - lq) + noise[t, i]
+                theta_meas[i] = quantize(th, const_encoder_resolution)
+                tau_drive[i] = st_tau_m_last[i] - st_tau_s[i]
         # --- observer (31)–(37) or finite differences
-        if const.use_ekf:
+        if const_use_ekf:
             ekf_update(
-                st.ekf_x,
-                st.ekf_P,
+                st_ekf_x,
+                st_ekf_P,
                 theta_meas,
                 tau_drive,
-                const.b_motor,
-                const.dt,
-                const.q_proc,
-                const.r_meas,
-                const.sign_band,
+                const_b_motor,
+                const_dt,
+                const_q_proc,
+                const_r_meas,
+                const_sign_band,
             )
             for i in range(nm):
-                st.vel_est[i] = st.ekf_x[i, 1]
+                st_vel_est[i] = st_ekf_x[i, 1]
         else:
-            finite_difference(theta_meas, st.theta_prev, const.dt, st.vel_est)
-        st.theta_prev[:] = theta_meas
+            finite_difference(theta_meas, st_theta_prev, const_dt, st_vel_est)
         for i in range(nm):
-            if const.friction_on:
-                if const.use_ekf:
-                    b, c = st.ekf_x[i, 3], st.ekf_x[i, 4]
+            st_theta_prev[i] = theta_meas[i]
+        for i in range(nm):
+            if const_friction_on:
+                if const_use_ekf:
+                    b, c = st_ekf_x[i, 3], st_ekf_x[i, 4]
                 else:
-                    b, c = const.fric_fixed[i, 0], const.fric_fixed[i, 1]
-                fric[i] = friction_torque(st.vel_est[i], b, c, const.sign_band)
+                    b, c = const_fric_fixed[i, 0], const_fric_fixed[i, 1]
+                fric[i] = friction_torque(st_vel_est[i], b, c, const_sign_band)
             else:
                 fric[i] = 0.0
         # --- command filters: first order on x_d (rate limited), K_x and ξ
         for f in range(n):
             for k in range(3):
-                step = const.alpha * (cmd.xd[f, k] - st.xd[f, k])
-                st.xd[f, k] += min(max(step, -const.max_step), const.max_step)
-                st.xi[f, k] += const.alpha * (cmd.xi[f, k] - st.xi[f, k])
+                step = const_alpha * (cmd_xd[f, k] - st_xd[f, k])
+                st_xd[f, k] += min(max(step, -const_max_step), const_max_step)
+                st_xi[f, k] += const_alpha * (cmd_xi[f, k] - st_xi[f, k])
                 for j in range(3):
-                    st.Kx[f, k, j] += const.alpha * (cmd.K[f, k, j] - st.Kx[f, k, j])
+                    st_Kx[f, k, j] += const_alpha * (cmd_K[f, k, j] - st_Kx[f, k, j])
+        # --- the damping design (M(q̄), Λ, D_x) runs every const_damping_every ticks of impedance control
+        design = False
+        if cmd_mode == MODE_IMPEDANCE:
+            design = st_design_countdown[0] <= 0
+            st_design_countdown[0] = const_damping_every - 1 if design else st_design_countdown[0] - 1
+        else:
+            st_design_countdown[0] = 0  # the first impedance tick after another mode designs afresh
         # --- controller per finger
-        for f in range(n):
-            th3 = theta_meas[3 * f : 3 * f + 3]
-            v3 = st.vel_est[3 * f : 3 * f + 3]
-            if cmd.mode == MODE_MOTOR_TORQUE:
+        for f in range(n):  # whole arrays and the finger's index (a view handed to a call costs an atomic)
+            if cmd_mode == MODE_MOTOR_TORQUE:
                 for m in range(3):
-                    tm[m] = cmd.torque[f, m]
+                    tm[m] = cmd_torque[f, m]
             else:
                 # q̄(θ): one warm-started fixed-point step per tick, then kinematics and statics there
-                gravity_equilibrium_step(th3, st.gq[f], const.compliance[f], const.L_inv, st.qbar[f])
-                fold_distal(st.qbar[f], q4)
-                finger_fk(
-                    q4, ch.base_pos[f], ch.base_rot[f], ch.off[f], ch.axes[f], ch.com[f], ch.tip[f], R, P, A, C, x
-                )
-                link_dynamics(
-                    ch.mass[f], ch.inertia[f], ch.gravity, R, A, P, C, Jc, IA, st.gq[f], M4, cmd.mode == MODE_IMPEDANCE
-                )
-                g3[0], g3[1], g3[2] = st.gq[f, 0], st.gq[f, 1], st.gq[f, 2] + st.gq[f, 3]
-                matTvec(const.L_inv, g3, g_bar)  # ḡ(θ) = L⁻ᵀ Sᵀ g(S q̄) in motor coordinates
-                st.x_theta[f] = x
-                if cmd.mode == MODE_IMPEDANCE:
-                    point_jacobian(x, 2, A, P, J4)
+                gravity_equilibrium_step(theta_meas, st_gq, const_compliance, const_L_inv, st_qbar, f)
+                q4[0], q4[1], q4[2], q4[3] = st_qbar[f, 0], st_qbar[f, 1], st_qbar[f, 2], st_qbar[f, 2]  # S q̄
+                finger_fk(q4, ch, f, R, P, A, C, x)
+                link_gravity(ch_mass, ch_gravity, f, A, P, C, Jc, st_gq)
+                g3[0], g3[1], g3[2] = st_gq[f, 0], st_gq[f, 1], st_gq[f, 2] + st_gq[f, 3]
+                matTvec(const_L_inv, g3, g_bar)  # ḡ(θ) = L⁻ᵀ Sᵀ g(S q̄) in motor coordinates
+                for k in range(3):
+                    st_x_theta[f, k] = x[k]
+                if cmd_mode == MODE_IMPEDANCE:
+                    point_jacobian(x[0], x[1], x[2], 2, A, P, J4, 0)
                     for r in range(3):  # J3 = J4 S
-                        J3[r, 0], J3[r, 1], J3[r, 2] = J4[r, 0], J4[r, 1], J4[r, 2] + J4[r, 3]
-                    matmul(J3, const.L_inv, Jth)  # J_x(θ) = ∂x/∂θ
-                    # M̄ = Sᵀ M S + Lᵀ B_θ L: link inertia plus the scaled motor inertia, joint coordinates
-                    for a in range(3):
-                        for bb in range(3):
-                            acc = 0.0
-                            for k in range(3):
-                                acc += const.L[k, a] * const.b_scaled[3 * f + k] * const.L[k, bb]
-                            M3[a, bb] = acc
-                    for a in range(4):
-                        for bb in range(4):
-                            M3[min(a, 2), min(bb, 2)] += M4[a, bb]
-                    cartesian_inertia(J3, M3, const.singularity_damping, Lam, work)
-                    double_diagonalization(Lam, st.Kx[f], st.xi[f], D, work, st.eig_warm[f])
-                    impedance_torque(Jth, x, st.xd[f], st.Kx[f], D, v3, g_bar, u)
+                        J3[r, 0], J3[r, 1], J3[r, 2] = J4[0, r, 0], J4[0, r, 1], J4[0, r, 2] + J4[0, r, 3]
+                    matmul(J3, const_L_inv, Jth)  # J_x(θ) = ∂x/∂θ
+                    if design:
+                        link_inertia(ch_mass, ch_inertia, f, R, A, Jc, IA, M4)
+                        # M̄ = Sᵀ M S + Lᵀ B_θ L: link inertia plus the scaled motor inertia, joint coordinates
+                        for a in range(3):
+                            for bb in range(3):
+                                acc = 0.0
+                                for k in range(3):
+                                    acc += const_L[k, a] * const_b_scaled[3 * f + k] * const_L[k, bb]
+                                M3[a, bb] = acc
+                        for a in range(4):
+                            for bb in range(4):
+                                M3[min(a, 2), min(bb, 2)] += M4[a, bb]
+                        cartesian_inertia(J3, M3, const_singularity_damping, Lam, work)
+                        double_diagonalization(Lam, st_Kx[f], st_xi[f], st_D[f], work, st_eig_warm[f])
+                    impedance_torque(Jth, x, st_xd, st_Kx, st_D, f, st_vel_est, g_bar, u)
                 else:  # MODE_JOINT_POSITION: PD on motor positions with gravity compensation
                     for m in range(3):
-                        u[m] = cmd.kp[f, m] * (cmd.position[f, m] - th3[m]) - cmd.kd[f, m] * v3[m] + g_bar[m]
-                torque_loop(
-                    u,
-                    st.tau_s[3 * f : 3 * f + 3],
-                    const.b_motor[3 * f : 3 * f + 3],
-                    const.b_scaled[3 * f : 3 * f + 3],
-                    fric[3 * f : 3 * f + 3],
-                    tm,
-                )
+                        th, v = theta_meas[3 * f + m], st_vel_est[3 * f + m]
+                        u[m] = cmd_kp[f, m] * (cmd_position[f, m] - th) - cmd_kd[f, m] * v + g_bar[m]
+                torque_loop(u, f, st_tau_s, const_b_motor, const_b_scaled, fric, tm)
             for m in range(3):
                 i = 3 * f + m
-                val = min(max(tm[m], plant.ctrl_lo[i]), plant.ctrl_hi[i])
-                st.tau_m_last[i] = val
-                plant.ctrl[plant.actuator[f, m]] = val
+                val = min(max(tm[m], plant_ctrl_lo[i]), plant_ctrl_hi[i])
+                st_tau_m_last[i] = val
+                plant_ctrl[plant_actuator[f, m]] = val
         # --- external force at the fingertip pads (moment arm from the last forward pass)
-        if cmd.ext_on:
+        if cmd_ext_on:
             for f in range(n):
-                b = plant.distal_body[f]
-                s = plant.tip_site[f]
-                F = cmd.ext_force[f]
-                r = plant.site_xpos[s] - plant.xipos[b]
-                plant.xfrc_applied[b, 0] = F[0]
-                plant.xfrc_applied[b, 1] = F[1]
-                plant.xfrc_applied[b, 2] = F[2]
-                plant.xfrc_applied[b, 3] = r[1] * F[2] - r[2] * F[1]
-                plant.xfrc_applied[b, 4] = r[2] * F[0] - r[0] * F[2]
-                plant.xfrc_applied[b, 5] = r[0] * F[1] - r[1] * F[0]
+                b = plant_distal_body[f]
+                s = plant_tip_site[f]
+                F0, F1, F2 = cmd_ext_force[f, 0], cmd_ext_force[f, 1], cmd_ext_force[f, 2]
+                r0 = plant_site_xpos[s, 0] - plant_xipos[b, 0]
+                r1 = plant_site_xpos[s, 1] - plant_xipos[b, 1]
+                r2 = plant_site_xpos[s, 2] - plant_xipos[b, 2]
+                plant_xfrc_applied[b, 0] = F0
+                plant_xfrc_applied[b, 1] = F1
+                plant_xfrc_applied[b, 2] = F2
+                plant_xfrc_applied[b, 3] = r1 * F2 - r2 * F1
+                plant_xfrc_applied[b, 4] = r2 * F0 - r0 * F2
+                plant_xfrc_applied[b, 5] = r0 * F1 - r1 * F0
         # --- record the tick: sensor values, commands and the true state they were computed from
-        if log.every > 0 and t % log.every == 0 and n_log < log.motor.shape[0]:
+        if log_every > 0 and t % log_every == 0 and n_log < log_motor.shape[0]:
             for f in range(n):
                 for m in range(3):
                     i = 3 * f + m
-                    log.motor[n_log, i, LOG_VELOCITY] = plant.qvel[plant.motor_dof[f, m]]
-                    log.motor[n_log, i, LOG_VELOCITY_ESTIMATE] = st.vel_est[i]
-                    log.motor[n_log, i, LOG_VISCOUS] = st.ekf_x[i, 3] if const.use_ekf else const.fric_fixed[i, 0]
-                    log.motor[n_log, i, LOG_COULOMB] = st.ekf_x[i, 4] if const.use_ekf else const.fric_fixed[i, 1]
-                    log.motor[n_log, i, LOG_MOTOR_TORQUE] = st.tau_m_last[i]
-                    log.motor[n_log, i, LOG_JOINT_TORQUE] = st.tau_s[i]
-                    log.motor[n_log, i, LOG_ENCODER] = theta_meas[i]
+                    log_motor[n_log, i, LOG_VELOCITY] = plant_qvel[plant_motor_dof[f, m]]
+                    log_motor[n_log, i, LOG_VELOCITY_ESTIMATE] = st_vel_est[i]
+                    log_motor[n_log, i, LOG_VISCOUS] = st_ekf_x[i, 3] if const_use_ekf else const_fric_fixed[i, 0]
+                    log_motor[n_log, i, LOG_COULOMB] = st_ekf_x[i, 4] if const_use_ekf else const_fric_fixed[i, 1]
+                    log_motor[n_log, i, LOG_MOTOR_TORQUE] = st_tau_m_last[i]
+                    log_motor[n_log, i, LOG_JOINT_TORQUE] = st_tau_s[i]
+                    log_motor[n_log, i, LOG_ENCODER] = theta_meas[i]
                 for k in range(4):  # true fingertip from the true link joints (site_xpos lags a step)
-                    q4[k] = plant.qpos[plant.link_qpos[f, k]]
-                finger_fk(
-                    q4, ch.base_pos[f], ch.base_rot[f], ch.off[f], ch.axes[f], ch.com[f], ch.tip[f], R, P, A, C, x
-                )
+                    q4[k] = plant_qpos[plant_link_qpos[f, k]]
+                finger_fk(q4, ch, f, R, P, A, C, x)
                 for k in range(3):
-                    log.finger[n_log, f, LOG_TIP, k] = x[k]
-                    log.finger[n_log, f, LOG_TIP_THETA, k] = st.x_theta[f, k]
-                    log.finger[n_log, f, LOG_TARGET, k] = st.xd[f, k]
+                    log_finger[n_log, f, LOG_TIP, k] = x[k]
+                    log_finger[n_log, f, LOG_TIP_THETA, k] = st_x_theta[f, k]
+                    log_finger[n_log, f, LOG_TARGET, k] = st_xd[f, k]
             n_log += 1
-        for _ in range(plant.n_sub):
-            mj_step(plant.model_address, plant.data_address)
+        for _ in range(plant_n_sub):
+            mj_step(plant_model_address, plant_data_address)
+        if samples_every > 0 and (t + 1) % samples_every == 0:
+            k_s = (t + 1) // samples_every - 1
+            if k_s < samples_force.shape[0]:
+                for f in range(n):
+                    adr, site = plant_tip_force_adr[f], plant_tip_site[f]
+                    for k in range(3):  # the sensor reports the finger's force on its partners
+                        samples_force[k_s, f, k] = -plant_sensordata[adr + k]
+                        samples_tip[k_s, f, k] = plant_site_xpos[site, k]
         # --- instability: a non-finite or runaway velocity on any dof (hand or free object) ends the run
-        for v in plant.qvel:
+        for k in range(plant_qvel.shape[0]):
+            v = plant_qvel[k]
             if not np.isfinite(v) or abs(v) > VELOCITY_LIMIT:
                 return STATUS_UNSTABLE, t + 1
     return STATUS_OK, n_ticks
+
+
+def entry_point(args: tuple):
+    """The compiled :func:`run_ticks` for the numba types of ``args`` (compiled or loaded from the cache if
+    needed), to be called without numba's per-call type dispatch (about 12 µs of Python per call).  Later
+    calls must pass arguments of the same types: C-contiguous arrays of the same dtypes and dimensions."""
+    sig = tuple(run_ticks.typeof_pyval(a) for a in args)
+    if sig not in run_ticks.overloads:
+        run_ticks.compile(sig)
+    return run_ticks.overloads[sig].entry_point

@@ -14,7 +14,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from .kinematics import finger_fk, fold_distal, gravity_equilibrium_step, link_dynamics, point_jacobian
+from .kinematics import finger_fk, fold_distal, gravity_equilibrium_step, link_gravity, point_jacobian
 from .linalg3 import inv3
 
 _ITERATIONS = 3  # fixed-point steps of q̄(θ) from q = L⁻¹θ; each contracts the error by about 1e-3
@@ -36,13 +36,12 @@ def force_estimates(theta, tau_s, normals, tip_length, tip_radius, ch, complianc
     C = np.empty((3, 3))
     x = np.empty(3)
     Jc = np.empty((3, 3, 4))
-    IA = np.empty((4, 3))
-    M4 = np.empty((4, 4))
-    g4 = np.empty(4)
+    g = np.empty((n, 4))
     q4 = np.empty(4)
-    J4 = np.empty((3, 4))
+    J4 = np.empty((1, 3, 4))
     Jth = np.empty((3, 3))
-    qbar = np.empty(3)
+    qbar = np.empty((n, 3))
+    theta_flat = theta.copy().reshape(3 * n)
     p = np.empty(3)
     b = np.empty(3)
     G = np.empty((3, 3))
@@ -50,13 +49,13 @@ def force_estimates(theta, tau_s, normals, tip_length, tip_radius, ch, complianc
     Jb = np.empty(3)
     for f in range(n):
         for i in range(3):
-            qbar[i] = L_inv[i, 0] * theta[f, 0] + L_inv[i, 1] * theta[f, 1] + L_inv[i, 2] * theta[f, 2]
+            qbar[f, i] = L_inv[i, 0] * theta[f, 0] + L_inv[i, 1] * theta[f, 1] + L_inv[i, 2] * theta[f, 2]
         for it in range(_ITERATIONS + 1):
-            fold_distal(qbar, q4)
-            finger_fk(q4, ch.base_pos[f], ch.base_rot[f], ch.off[f], ch.axes[f], ch.com[f], ch.tip[f], R, P, A, C, x)
-            link_dynamics(ch.mass[f], ch.inertia[f], ch.gravity, R, A, P, C, Jc, IA, g4, M4, False)
+            fold_distal(qbar[f], q4)
+            finger_fk(q4, ch, f, R, P, A, C, x)
+            link_gravity(ch.mass, ch.gravity, f, A, P, C, Jc, g)
             if it < _ITERATIONS:
-                gravity_equilibrium_step(theta[f], g4, compliance[f], L_inv, qbar)
+                gravity_equilibrium_step(theta_flat, g, compliance, L_inv, qbar, f)
         nrm = normals[f]
         if nrm[0] == 0.0 and nrm[1] == 0.0 and nrm[2] == 0.0:
             p[:] = x
@@ -65,14 +64,14 @@ def force_estimates(theta, tau_s, normals, tip_length, tip_radius, ch, complianc
             s = tip_length if ax < 0.0 else 0.0
             for k in range(3):
                 p[k] = P[2, k] + s * R[2, k, 0] - tip_radius * nrm[k]
-        point_jacobian(p, 2, A, P, J4)
+        point_jacobian(p[0], p[1], p[2], 2, A, P, J4, 0)
         # J_θ = J4 S L⁻¹ (S folds the distal joint onto the middle one)
         for r in range(3):
-            j0, j1, j2 = J4[r, 0], J4[r, 1], J4[r, 2] + J4[r, 3]
+            j0, j1, j2 = J4[0, r, 0], J4[0, r, 1], J4[0, r, 2] + J4[0, r, 3]
             for c in range(3):
                 Jth[r, c] = j0 * L_inv[0, c] + j1 * L_inv[1, c] + j2 * L_inv[2, c]
         # b = ḡ(θ) − τ_s, ḡ = L⁻ᵀ Sᵀ g
-        g0, g1, g2 = g4[0], g4[1], g4[2] + g4[3]
+        g0, g1, g2 = g[f, 0], g[f, 1], g[f, 2] + g[f, 3]
         for c in range(3):
             b[c] = L_inv[0, c] * g0 + L_inv[1, c] * g1 + L_inv[2, c] * g2 - tau_s[f, c]
         # damped least squares of J_θᵀ F = b: (J_θ J_θᵀ + λ I) F = J_θ b, 3×3 by hand (no BLAS, no scipy)

@@ -15,13 +15,15 @@ motor positions with gravity compensation ḡ(θ) and double-diagonalization dam
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import mujoco
 import numpy as np
 
 from . import _kernel, stability
-from .contacts import contact_forces
 from .force_estimate import force_estimates
 from .friction import FrictionParams
 from .kinematics import L_INV, FingerChains, joint_compliance
@@ -29,11 +31,11 @@ from .mjcf import SCENES, TIMESTEP
 from .model import HandIndex, load_model, validate_fingers
 from .observer import ekf_initial_state
 from .params import COUPLING, DISTAL_MAP, FINGERS, HandParams
-from .sensors import torque_noise
+from .sensors import TorqueNoise
 
 OBSERVERS = ("ekf", "fd")
 PHYSICS_HZ = round(1.0 / TIMESTEP)
-_BAD_WARNINGS = (mujoco.mjtWarning.mjWARN_BADQACC, mujoco.mjtWarning.mjWARN_BADQVEL, mujoco.mjtWarning.mjWARN_BADQPOS)
+_BAD_WARNINGS = [int(getattr(mujoco.mjtWarning, f"mjWARN_BAD{x}")) for x in ("QACC", "QVEL", "QPOS")]
 
 
 class SimulationUnstable(RuntimeError):
@@ -70,10 +72,24 @@ class Trace:
     encoder: np.ndarray  # encoder readings
 
 
+class RunRecord(NamedTuple):
+    """One run of the Hand inside :meth:`Hand.recording`: the state it started from and its per-tick trace."""
+
+    start: mujoco.MjData  # a copy of the data at the start of the run
+    trace: Trace
+
+
+class ContactSamples(NamedTuple):
+    """TRUE fingertip contact forces sampled by :meth:`Hand.run_sampled` at the end of evenly spaced ticks."""
+
+    force: np.ndarray  # (S, n, 3) [N], world frame, acting on the finger
+    tip: np.ndarray  # (S, n, 3) [m] fingertip pad site
+
+
 def _as_float_array(value, name: str, shape: tuple[int, ...], broadcast: bool = False) -> np.ndarray:
     """``value`` as a finite float array of ``shape`` (with ``broadcast``: anything that broadcasts to it)."""
     try:
-        arr = np.asarray(value, dtype=float)
+        arr = np.ascontiguousarray(value, dtype=float)
     except (TypeError, ValueError):
         raise ValueError(f"{name} must be a numeric array of shape {shape}, got {value!r}") from None
     if arr.shape != shape:
@@ -139,6 +155,7 @@ class Hand:
         self.control_hz = control_hz
         self.n_sub = int(round(n_sub))
         self.dt = 1.0 / control_hz
+        self._damping_every(params.controller.damping_design_hz)  # a bad value fails here, not at the first run
         self.model = load_model(scene, self.fingers, params)
         self.data = mujoco.MjData(self.model)
         self.index = HandIndex.build(self.model, self.fingers)
@@ -157,8 +174,10 @@ class Hand:
             )
         self._fric_fixed = np.array([[fp.viscous, fp.coulomb] for fp in friction_params], float)
         self._surface_mocap = self.model.body("surface").mocapid[0] if scene != "free" else -1
-        self._rng = np.random.default_rng(seed)
+        self._noise = TorqueNoise(np.random.default_rng(seed), 3 * len(self.fingers))
         self._seed = seed
+        self._records: list[RunRecord] | None = None
+        self._run_ticks = None  # the compiled kernel for this hand's argument types
         self.surface: Surface | None = None
         self.reset(seed)
 
@@ -170,7 +189,7 @@ class Hand:
         target is the current fingertip position and the surface (if any) is placed at the fingertips.
         """
         if seed is not None:
-            self._rng = np.random.default_rng(seed)
+            self._noise = TorqueNoise(np.random.default_rng(seed), 3 * self.n)
         m, d, ix, n = self.model, self.data, self.index, self.n
         ps = self.params.posture
         if posture is None:
@@ -206,12 +225,15 @@ class Hand:
         self._xi_cmd = np.full((n, 3), c.damping_ratio)
         self._xi = self._xi_cmd.copy()
         self._eig_warm = np.tile(np.eye(3), (n, 1, 1))  # damping-design eigenvectors, warm start
+        self._D = np.zeros((n, 3, 3))  # designed at the first tick
+        self._design_countdown = np.zeros(1, dtype=np.int64)
         self._mode = _kernel.MODE_IMPEDANCE
         self._pos_cmd = theta.copy()
         self._kp = np.zeros((n, 3))
         self._kd = np.zeros((n, 3))
         self._torque_cmd = np.zeros((n, 3))
         self._ext_force = np.zeros((n, 3))
+        self._ext_on = False
         self._warnings = self._warning_count()
         self.unstable_reason: str | None = None
         # the kernel's named tuples: the plant's springs as they are at reset, the state arrays of this reset
@@ -320,12 +342,14 @@ class Hand:
             d.xfrc_applied,
             d.site_xpos,
             d.xipos,
+            d.sensordata,
             ix.motor_qpos,
             ix.link_qpos,
             ix.motor_dof,
             ix.actuator,
             ix.tip_site,
             ix.distal_body,
+            ix.tip_force_adr,
             np.ascontiguousarray(m.tendon_stiffness[ix.tendon].ravel()),
             np.ascontiguousarray(lo),
             np.ascontiguousarray(hi),
@@ -356,7 +380,14 @@ class Hand:
             self.friction_compensation,
             alpha,
             c.max_target_rate * self.dt,
+            self._damping_every(c.damping_design_hz),
         )
+
+    def _damping_every(self, hz) -> int:
+        """Ticks between two damping designs at ``params.controller.damping_design_hz`` (at least every tick)."""
+        if not isinstance(hz, (int, float)) or not np.isfinite(hz) or hz <= 0:
+            raise ValueError(f"params.controller.damping_design_hz must be a positive number of Hz, got {hz!r}")
+        return max(1, int(round(self.control_hz / hz)))
 
     def _kernel_state(self) -> _kernel.State:
         """The controller's state arrays (updated in place by the kernel)."""
@@ -374,6 +405,8 @@ class Hand:
             self._tau_m_last,
             self._tau_s,
             self._x_theta,
+            self._D,
+            self._design_countdown,
         )
 
     def run(self, duration: float, record: bool = False) -> Trace | None:
@@ -381,20 +414,58 @@ class Hand:
 
         Raises :class:`SimulationUnstable` if the simulation diverges (reset the hand afterwards).
         """
-        if self.unstable_reason is not None:
-            raise SimulationUnstable(f"simulation is unstable ({self.unstable_reason}); call reset()")
+        return self._advance(duration, record, 0)[0]
+
+    def run_sampled(self, duration: float, n_samples: int) -> ContactSamples:
+        """Advance ``duration`` like :meth:`run`, sampling the TRUE fingertip contact forces and pad positions
+        at ``n_samples`` evenly spaced ticks, the last at the end.  The samples are taken inside the compiled
+        loop (no return to Python between them) from MuJoCo's contact sensors: the force that acted during
+        the tick's physics step; the last is the final state's (:meth:`tip_force`, :meth:`tip_position`).
+        ``n_samples`` must divide the number of ticks."""
+        n_ticks = self._ticks(duration)
+        if not isinstance(n_samples, (int, np.integer)) or n_samples < 1 or n_ticks % n_samples:
+            raise ValueError(f"n_samples must be a positive divisor of the {n_ticks} ticks, got {n_samples!r}")
+        samples = self._advance(duration, False, n_ticks // n_samples)[1]
+        samples.force[-1] = self.tip_force()
+        samples.tip[-1] = self.tip_position()
+        return samples
+
+    def _ticks(self, duration) -> int:
         try:
             duration = float(duration)
         except (TypeError, ValueError):
             raise ValueError(f"duration must be a number of seconds, got {duration!r}") from None
         if not np.isfinite(duration) or duration < 0:
             raise ValueError(f"duration must be finite and >= 0, got {duration}")
-        n_ticks = int(round(duration * self.control_hz))
+        return int(round(duration * self.control_hz))
+
+    @contextmanager
+    def recording(self) -> Iterator[list[RunRecord]]:
+        """Within the block every run (also those an env makes) appends a :class:`RunRecord` — the state it
+        started from and its per-tick :class:`Trace` — to the yielded list; e.g. to replay an env's steps."""
+        records: list[RunRecord] = []
+        self._records = records
+        try:
+            yield records
+        finally:
+            self._records = None
+
+    def _advance(self, duration, record: bool, sample_every: int) -> tuple[Trace | None, ContactSamples]:
+        if self.unstable_reason is not None:
+            raise SimulationUnstable(f"simulation is unstable ({self.unstable_reason}); call reset()")
+        start = None
+        if self._records is not None:
+            start = mujoco.MjData(self.model)
+            mujoco.mj_copyData(start, self.model, self.data)
+        keep = record or start is not None
+        n_ticks = self._ticks(duration)
+        n_samples = n_ticks // sample_every if sample_every > 0 else 0
+        samples = _kernel.Samples(sample_every, np.zeros((n_samples, self.n, 3)), np.zeros((n_samples, self.n, 3)))
         if n_ticks == 0:
-            return None
+            return None, ContactSamples(samples.force, samples.tip)
         m, d, s = self.model, self.data, self.params.sensors
-        noise = torque_noise(self._rng, n_ticks, (3 * self.n,), 0.0 if s.perfect else s.torque_noise)
-        n_log = n_ticks if record else 0
+        noise = self._noise.take(n_ticks, 0.0 if s.perfect else s.torque_noise)
+        n_log = n_ticks if keep else 0
         if self._constants is None or self._constants_for is not self.params:
             self._constants, self._constants_for = self._kernel_constants(), self.params
         cmd = _kernel.Command(
@@ -407,17 +478,18 @@ class Hand:
             self._kd,
             self._torque_cmd,
             self._ext_force,
-            bool(np.any(self._ext_force)),
+            self._ext_on,
         )
         log = _kernel.Log(
-            1 if record else 0,
+            1 if keep else 0,
             np.zeros((n_log, 3 * self.n, len(_kernel.MOTOR_LOG))),
             np.zeros((n_log, self.n, len(_kernel.FINGER_LOG), 3)),
         )
         t0 = d.time
-        status, done = _kernel.run_ticks(
-            n_ticks, noise, self._plant, self._chains, self._constants, cmd, self._state, log
-        )
+        args = (n_ticks, noise, self._plant, self._chains, self._constants, cmd, self._state, log, samples)
+        if self._run_ticks is None:  # every argument keeps its type (C-contiguous float64/int64 arrays)
+            self._run_ticks = _kernel.entry_point(args)
+        status, done = self._run_ticks(*args)
         mujoco.mj_forward(m, d)
         if status != _kernel.STATUS_OK:
             self.unstable_reason = f"a velocity above {_kernel.VELOCITY_LIMIT:g} rad/s (m/s) or not finite"
@@ -425,27 +497,33 @@ class Hand:
             self.unstable_reason = "MuJoCo reported bad qpos/qvel/qacc and reset the state"
         if self.unstable_reason is not None:
             raise SimulationUnstable(self.unstable_reason)
-        if not record:
-            return None
+        contact = ContactSamples(samples.force, samples.tip)
+        if not keep:
+            return None, contact
         motor = log.motor[:done].reshape(done, self.n, 3, len(_kernel.MOTOR_LOG))
         finger = log.finger[:done]
-        return Trace(
+        trace = Trace(
             time=t0 + self.dt * np.arange(done),
             **{name: finger[:, :, k] for k, name in enumerate(_kernel.FINGER_LOG)},
             **{name: motor[..., k] for k, name in enumerate(_kernel.MOTOR_LOG)},
         )
+        if start is not None:
+            self._records.append(RunRecord(start, trace))
+        return (trace if record else None), contact
 
     def apply_tip_force(self, force, duration: float, record: bool = False) -> Trace | None:
         """Advance ``duration`` seconds with an external force (n,3) [N] at the fingertip pads."""
         self._ext_force = _as_float_array(force, "force", (self.n, 3))
+        self._ext_on = bool(np.any(self._ext_force))
         try:
             return self.run(duration, record=record)
         finally:
             self._ext_force = np.zeros((self.n, 3))
+            self._ext_on = False
             self.data.xfrc_applied[self.index.distal_body] = 0.0
 
     def _warning_count(self) -> int:
-        return int(sum(self.data.warning[w].number for w in _BAD_WARNINGS))
+        return int(self.data.warning.number[_BAD_WARNINGS].sum())
 
     # ------------------------------------------------------------------ measurements
     def tip_position(self) -> np.ndarray:
@@ -453,8 +531,10 @@ class Hand:
         return self.data.site_xpos[self.index.tip_site].copy()
 
     def tip_force(self) -> np.ndarray:
-        """TRUE net contact force on each fingertip (n,3), world frame [N] (acting on the finger)."""
-        return contact_forces(self.model, self.data, self.index.tip_geom)
+        """TRUE net contact force on each fingertip (n,3), world frame [N] (acting on the finger): MuJoCo's
+        contact sensor ``<f>_tip_force`` (reduce="netforce"), which reports the finger's force on its partners."""
+        adr = self.index.tip_force_adr[:, None] + np.arange(3)
+        return -self.data.sensordata[adr]
 
     @property
     def time(self) -> float:
@@ -498,16 +578,9 @@ class Hand:
         that unit normal touches the fingertip capsule, instead of at the pad point (under friction the
         moment arm matters).
         """
-        ch, g = self.chains, self.params.geometry
-        nrm = np.zeros((self.n, 3)) if normals is None else _as_float_array(normals, "normals", (self.n, 3))
+        g, n = self.params.geometry, self.n
+        nrm = np.zeros((n, 3)) if normals is None else _as_float_array(normals, "normals", (n, 3))
+        theta, tau_s = self._theta_prev.reshape(n, 3), self._tau_s.reshape(n, 3)
         return force_estimates(
-            self.encoder_positions(),
-            self.joint_torques(),
-            nrm,
-            g.distal_length,
-            g.tip_radius,
-            ch.compiled(),
-            self._compliance,
-            L_INV,
-            np.empty((self.n, 3)),
+            theta, tau_s, nrm, g.distal_length, g.tip_radius, self._chains, self._compliance, L_INV, np.empty((n, 3))
         )

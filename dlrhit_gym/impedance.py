@@ -59,7 +59,9 @@ def symmetric_eig3(a, w, V, t0):
 @njit(cache=True)
 def cholesky3(A, C):
     """Lower-triangular ``C`` with ``C Cᵀ = A`` (A symmetric positive definite, 3×3)."""
-    C[:, :] = 0.0
+    for i in range(3):
+        for j in range(3):
+            C[i, j] = 0.0
     for j in range(3):
         s = A[j, j]
         for k in range(j):
@@ -129,30 +131,35 @@ def cartesian_inertia(J, M, eps, Lam, work):
 
 
 @njit(cache=True)
-def impedance_torque(J, x, x_d, Kx, Dx, velocity, g_bar, u):
-    """The impedance law (22) with gravity compensation, in motor coordinates:
+def impedance_torque(J, x, x_d, Kx, Dx, f, velocity, g_bar, u):
+    """The impedance law (22) with gravity compensation, in motor coordinates, for finger ``f``:
 
-    ``u = −J_x(θ)ᵀ (K_x (x(θ) − x_d) + D_x J_x(θ) θ̇) + ḡ(θ)``.
+    ``u = −J_x(θ)ᵀ (K_x (x(θ) − x_d) + D_x J_x(θ) θ̇) + ḡ(θ)``, with ``x_d`` (n,3), ``Kx`` and ``Dx`` (n,3,3)
+    and ``velocity`` θ̇ (3n,) read at finger ``f`` (whole arrays and an index: no views in the 5 kHz loop).
     """
-    e0, e1, e2 = x[0] - x_d[0], x[1] - x_d[1], x[2] - x_d[2]
-    v0 = J[0, 0] * velocity[0] + J[0, 1] * velocity[1] + J[0, 2] * velocity[2]
-    v1 = J[1, 0] * velocity[0] + J[1, 1] * velocity[1] + J[1, 2] * velocity[2]
-    v2 = J[2, 0] * velocity[0] + J[2, 1] * velocity[1] + J[2, 2] * velocity[2]
-    F0 = Kx[0, 0] * e0 + Kx[0, 1] * e1 + Kx[0, 2] * e2 + Dx[0, 0] * v0 + Dx[0, 1] * v1 + Dx[0, 2] * v2
-    F1 = Kx[1, 0] * e0 + Kx[1, 1] * e1 + Kx[1, 2] * e2 + Dx[1, 0] * v0 + Dx[1, 1] * v1 + Dx[1, 2] * v2
-    F2 = Kx[2, 0] * e0 + Kx[2, 1] * e1 + Kx[2, 2] * e2 + Dx[2, 0] * v0 + Dx[2, 1] * v1 + Dx[2, 2] * v2
+    e0, e1, e2 = x[0] - x_d[f, 0], x[1] - x_d[f, 1], x[2] - x_d[f, 2]
+    w0, w1, w2 = velocity[3 * f], velocity[3 * f + 1], velocity[3 * f + 2]
+    v0 = J[0, 0] * w0 + J[0, 1] * w1 + J[0, 2] * w2
+    v1 = J[1, 0] * w0 + J[1, 1] * w1 + J[1, 2] * w2
+    v2 = J[2, 0] * w0 + J[2, 1] * w1 + J[2, 2] * w2
+    F0 = Kx[f, 0, 0] * e0 + Kx[f, 0, 1] * e1 + Kx[f, 0, 2] * e2 + Dx[f, 0, 0] * v0 + Dx[f, 0, 1] * v1 + Dx[f, 0, 2] * v2
+    F1 = Kx[f, 1, 0] * e0 + Kx[f, 1, 1] * e1 + Kx[f, 1, 2] * e2 + Dx[f, 1, 0] * v0 + Dx[f, 1, 1] * v1 + Dx[f, 1, 2] * v2
+    F2 = Kx[f, 2, 0] * e0 + Kx[f, 2, 1] * e1 + Kx[f, 2, 2] * e2 + Dx[f, 2, 0] * v0 + Dx[f, 2, 1] * v1 + Dx[f, 2, 2] * v2
     for i in range(3):
         u[i] = g_bar[i] - (J[0, i] * F0 + J[1, i] * F1 + J[2, i] * F2)
 
 
 @njit(cache=True)
-def torque_loop(u, tau_s, inertia, inertia_scaled, friction_comp, tau_m):
-    """Motor-inertia shaping (7)–(9) in motor coordinates, plus friction compensation:
+def torque_loop(u, f, tau_s, inertia, inertia_scaled, friction_comp, tau_m):
+    """Motor-inertia shaping (7)–(9) in motor coordinates, plus friction compensation, for the motors of
+    finger ``f`` (entries ``3f … 3f + 2`` of the per-motor arrays ``tau_s``, ``inertia``, ``inertia_scaled``,
+    ``friction_comp``; ``u`` and ``tau_m`` (3,)):
 
     ``τ_m = B B_θ⁻¹ u + (I − B B_θ⁻¹) τ_s + τ̂_f``, so that the closed loop reads
     ``B_θ θ̈ + τ_s + B_θ B⁻¹ (τ_f − τ̂_f) = u``: the motor appears with inertia B_θ and its friction is
     scaled by B_θ/B.  (Equivalently a torque P-controller with gain ``K_T = B B_θ⁻¹ − I``.)
     """
-    for i in range(u.shape[0]):
-        ratio = inertia[i] / inertia_scaled[i]
-        tau_m[i] = ratio * u[i] + (1.0 - ratio) * tau_s[i] + friction_comp[i]
+    for i in range(3):
+        k = 3 * f + i
+        ratio = inertia[k] / inertia_scaled[k]
+        tau_m[i] = ratio * u[i] + (1.0 - ratio) * tau_s[k] + friction_comp[k]

@@ -22,109 +22,122 @@ L_INV = np.linalg.inv(COUPLING)
 
 
 @njit(cache=True)
-def _post_rotate(Rm, axis, angle):
-    """Rm ← Rm · Rot(axis, angle) in place (Rodrigues; ``axis`` a unit vector in the frame of Rm)."""
-    c, s = np.cos(angle), np.sin(angle)
-    x, y, z = axis[0], axis[1], axis[2]
+def _post_rotate(R, link, x, y, z, c, s):
+    """R[link] ← R[link] · Rot(axis, angle) in place, ``c, s`` = cos, sin of the angle (Rodrigues; the axis
+    (x, y, z) a unit vector in the frame of R[link])."""
     t = 1.0 - c
     r00, r01, r02 = c + x * x * t, x * y * t - z * s, x * z * t + y * s
     r10, r11, r12 = y * x * t + z * s, c + y * y * t, y * z * t - x * s
     r20, r21, r22 = z * x * t - y * s, z * y * t + x * s, c + z * z * t
     for i in range(3):
-        a0, a1, a2 = Rm[i, 0], Rm[i, 1], Rm[i, 2]
-        Rm[i, 0] = a0 * r00 + a1 * r10 + a2 * r20
-        Rm[i, 1] = a0 * r01 + a1 * r11 + a2 * r21
-        Rm[i, 2] = a0 * r02 + a1 * r12 + a2 * r22
+        a0, a1, a2 = R[link, i, 0], R[link, i, 1], R[link, i, 2]
+        R[link, i, 0] = a0 * r00 + a1 * r10 + a2 * r20
+        R[link, i, 1] = a0 * r01 + a1 * r11 + a2 * r21
+        R[link, i, 2] = a0 * r02 + a1 * r12 + a2 * r22
 
 
 @njit(cache=True)
-def _frame_point(Rm, origin, local, out):
-    """out = origin + Rm · local."""
-    for k in range(3):
-        out[k] = origin[k] + Rm[k, 0] * local[0] + Rm[k, 1] * local[1] + Rm[k, 2] * local[2]
-
-
-@njit(cache=True)
-def finger_fk(q4, base_pos, base_rot, off, axes, com, tip, R, P, A, C, x):
-    """Forward kinematics of one finger at link joints ``q4`` (4,).
+def finger_fk(q4, ch, f, R, P, A, C, x):
+    """Forward kinematics of finger ``f`` of the chains ``ch`` (:class:`ChainArrays`) at link joints ``q4`` (4,).
 
     Outputs (written in place): ``R`` (3,3,3) link rotations, ``P`` (3,3) link origins (= joint
     anchors), ``A`` (4,3) joint axes, ``C`` (3,3) link COMs, ``x`` (3,) the fingertip pad — all world frame.
+    Whole arrays and indices, no slices: a view handed to a call costs an atomic reference count.
     """
     j = 0
     for link in range(3):
-        Rl = R[link]
         if link == 0:
-            Rl[:, :] = base_rot
-            P[0, :] = base_pos
+            for a in range(3):
+                P[0, a] = ch.base_pos[f, a]
+                for b in range(3):
+                    R[0, a, b] = ch.base_rot[f, a, b]
         else:
-            Rl[:, :] = R[link - 1]
-            _frame_point(Rl, P[link - 1], off[link], P[link])
-        for _ in range(2 if link == 0 else 1):
+            for a in range(3):
+                for b in range(3):
+                    R[link, a, b] = R[link - 1, a, b]
+            o0, o1, o2 = ch.off[f, link, 0], ch.off[f, link, 1], ch.off[f, link, 2]
             for k in range(3):
-                A[j, k] = Rl[k, 0] * axes[j, 0] + Rl[k, 1] * axes[j, 1] + Rl[k, 2] * axes[j, 2]
-            _post_rotate(Rl, axes[j], q4[j])
+                P[link, k] = P[link - 1, k] + R[link, k, 0] * o0 + R[link, k, 1] * o1 + R[link, k, 2] * o2
+        for _ in range(2 if link == 0 else 1):
+            ax, ay, az = ch.axes[f, j, 0], ch.axes[f, j, 1], ch.axes[f, j, 2]
+            for k in range(3):
+                A[j, k] = R[link, k, 0] * ax + R[link, k, 1] * ay + R[link, k, 2] * az
+            if j == 0 or q4[j] != q4[j - 1]:  # the distal joint usually equals the middle one (S q3)
+                c, s = np.cos(q4[j]), np.sin(q4[j])
+            _post_rotate(R, link, ax, ay, az, c, s)
             j += 1
-        _frame_point(Rl, P[link], com[link], C[link])
-    _frame_point(R[2], P[2], tip, x)
+        c0, c1, c2 = ch.com[f, link, 0], ch.com[f, link, 1], ch.com[f, link, 2]
+        for k in range(3):
+            C[link, k] = P[link, k] + R[link, k, 0] * c0 + R[link, k, 1] * c1 + R[link, k, 2] * c2
+    t0, t1, t2 = ch.tip[f, 0], ch.tip[f, 1], ch.tip[f, 2]
+    for k in range(3):
+        x[k] = P[2, k] + R[2, k, 0] * t0 + R[2, k, 1] * t1 + R[2, k, 2] * t2
 
 
 @njit(cache=True)
-def point_jacobian(p, link, A, P, J):
-    """J (3,4): ∂p/∂q4 of a point ``p`` fixed on link ``link`` (joints beyond that link give 0)."""
+def point_jacobian(p0, p1, p2, link, A, P, J, k):
+    """J[k] (3,4): ∂p/∂q4 of the point p = (p0, p1, p2) fixed on link ``link`` (joints beyond it give 0)."""
     for j in range(4):
         lj = JOINT_LINK[j]
         if lj > link:
-            J[0, j] = 0.0
-            J[1, j] = 0.0
-            J[2, j] = 0.0
+            J[k, 0, j] = 0.0
+            J[k, 1, j] = 0.0
+            J[k, 2, j] = 0.0
         else:
-            r0, r1, r2 = p[0] - P[lj, 0], p[1] - P[lj, 1], p[2] - P[lj, 2]
+            r0, r1, r2 = p0 - P[lj, 0], p1 - P[lj, 1], p2 - P[lj, 2]
             a0, a1, a2 = A[j, 0], A[j, 1], A[j, 2]
-            J[0, j] = a1 * r2 - a2 * r1
-            J[1, j] = a2 * r0 - a0 * r2
-            J[2, j] = a0 * r1 - a1 * r0
+            J[k, 0, j] = a1 * r2 - a2 * r1
+            J[k, 1, j] = a2 * r0 - a0 * r2
+            J[k, 2, j] = a0 * r1 - a1 * r0
 
 
-@njit(cache=True)
-def link_dynamics(mass, inertia, gravity, R, A, P, C, Jc, IA, g4, M4, with_mass):
-    """Gravity torque g(q) (4,) and, if ``with_mass``, the link inertia M(q) (4,4) of (4).
-
-    ``g`` is the joint torque that holds the finger still (∂V_g/∂q); ``M`` comes from the CAD masses
-    and inertias (``inertia`` about the COM in link frames).  ``Jc`` (3,3,4) receives the COM
-    Jacobians, ``IA`` (4,3) is work space.
+@njit(cache=True, inline="always")  # inlined into the 5 kHz loop: a call would refcount every array argument
+def link_gravity(mass, gravity, f, A, P, C, Jc, g):
+    """Gravity torque g(q) (4,) of finger ``f`` into row ``f`` of ``g`` (n,4): the joint torque that holds the
+    finger still (∂V_g/∂q), from the kinematics ``A, P, C`` of :func:`finger_fk` and the CAD link masses
+    ``mass`` (n,3).  ``Jc`` (3,3,4) receives the COM Jacobians (for :func:`link_inertia`).  Sums run in local
+    variables (numba cannot rule out that the arrays alias, so accumulating in them would reload operands).
     """
-    g4[:] = 0.0
-    if with_mass:
-        M4[:, :] = 0.0
+    gx, gy, gz = gravity[0], gravity[1], gravity[2]
+    g0 = g1 = g2 = g3 = 0.0
     for link in range(3):
-        J = Jc[link]
-        point_jacobian(C[link], link, A, P, J)
-        m = mass[link]
-        for j in range(4):
-            g4[j] -= m * (J[0, j] * gravity[0] + J[1, j] * gravity[1] + J[2, j] * gravity[2])
-        if not with_mass:
-            continue
-        Rl, Il = R[link], inertia[link]
-        n_rot = link + 2  # joints upstream of (and on) this link: 2, 3, 4
-        for j in range(n_rot):
+        point_jacobian(C[link, 0], C[link, 1], C[link, 2], link, A, P, Jc, link)
+        m = mass[f, link]
+        g0 -= m * (Jc[link, 0, 0] * gx + Jc[link, 1, 0] * gy + Jc[link, 2, 0] * gz)
+        g1 -= m * (Jc[link, 0, 1] * gx + Jc[link, 1, 1] * gy + Jc[link, 2, 1] * gz)
+        g2 -= m * (Jc[link, 0, 2] * gx + Jc[link, 1, 2] * gy + Jc[link, 2, 2] * gz)
+        g3 -= m * (Jc[link, 0, 3] * gx + Jc[link, 1, 3] * gy + Jc[link, 2, 3] * gz)
+    g[f, 0], g[f, 1], g[f, 2], g[f, 3] = g0, g1, g2, g3
+
+
+@njit(cache=True, inline="always")
+def link_inertia(mass, inertia, f, R, A, Jc, IA, M4):
+    """Link inertia M(q) (4,4) of (4) of finger ``f`` into ``M4``, from the rotations ``R`` and axes ``A`` of
+    :func:`finger_fk`, the COM Jacobians ``Jc`` of :func:`link_gravity` and the CAD masses ``mass`` (n,3) and
+    inertias ``inertia`` (n,3,3,3, about the COM in link frames); ``IA`` (3,4,3) is work space."""
+    for link in range(3):
+        for j in range(link + 2):  # joints upstream of (and on) this link: 2, 3, 4
             # IA_j = R I Rᵀ a_j
-            b0 = Rl[0, 0] * A[j, 0] + Rl[1, 0] * A[j, 1] + Rl[2, 0] * A[j, 2]
-            b1 = Rl[0, 1] * A[j, 0] + Rl[1, 1] * A[j, 1] + Rl[2, 1] * A[j, 2]
-            b2 = Rl[0, 2] * A[j, 0] + Rl[1, 2] * A[j, 1] + Rl[2, 2] * A[j, 2]
-            c0 = Il[0, 0] * b0 + Il[0, 1] * b1 + Il[0, 2] * b2
-            c1 = Il[1, 0] * b0 + Il[1, 1] * b1 + Il[1, 2] * b2
-            c2 = Il[2, 0] * b0 + Il[2, 1] * b1 + Il[2, 2] * b2
+            b0 = R[link, 0, 0] * A[j, 0] + R[link, 1, 0] * A[j, 1] + R[link, 2, 0] * A[j, 2]
+            b1 = R[link, 0, 1] * A[j, 0] + R[link, 1, 1] * A[j, 1] + R[link, 2, 1] * A[j, 2]
+            b2 = R[link, 0, 2] * A[j, 0] + R[link, 1, 2] * A[j, 1] + R[link, 2, 2] * A[j, 2]
+            c0 = inertia[f, link, 0, 0] * b0 + inertia[f, link, 0, 1] * b1 + inertia[f, link, 0, 2] * b2
+            c1 = inertia[f, link, 1, 0] * b0 + inertia[f, link, 1, 1] * b1 + inertia[f, link, 1, 2] * b2
+            c2 = inertia[f, link, 2, 0] * b0 + inertia[f, link, 2, 1] * b1 + inertia[f, link, 2, 2] * b2
             for k in range(3):
-                IA[j, k] = Rl[k, 0] * c0 + Rl[k, 1] * c1 + Rl[k, 2] * c2
-        for i in range(4):
-            for j in range(i, 4):
-                acc = m * (J[0, i] * J[0, j] + J[1, i] * J[1, j] + J[2, i] * J[2, j])
-                if j < n_rot:
-                    acc += A[i, 0] * IA[j, 0] + A[i, 1] * IA[j, 1] + A[i, 2] * IA[j, 2]
-                M4[i, j] += acc
-                if j != i:
-                    M4[j, i] += acc
+                IA[link, j, k] = R[link, k, 0] * c0 + R[link, k, 1] * c1 + R[link, k, 2] * c2
+    for i in range(4):
+        for j in range(i, 4):
+            acc = 0.0
+            for link in range(3):  # M = Σ_links m Jcᵀ Jc + Aᵀ (R I Rᵀ) A
+                term = mass[f, link] * (
+                    Jc[link, 0, i] * Jc[link, 0, j] + Jc[link, 1, i] * Jc[link, 1, j] + Jc[link, 2, i] * Jc[link, 2, j]
+                )
+                if j < link + 2:
+                    term += A[i, 0] * IA[link, j, 0] + A[i, 1] * IA[link, j, 1] + A[i, 2] * IA[link, j, 2]
+                acc += term
+            M4[i, j] = acc
+            M4[j, i] = acc
 
 
 @njit(cache=True)
@@ -137,17 +150,19 @@ def fold_distal(q3, q4):
 
 
 @njit(cache=True)
-def gravity_equilibrium_step(theta, g4, compliance, L_inv, qbar):
-    """One fixed-point step of q̄(θ), the link posture in static equilibrium with motors at ``theta``.
+def gravity_equilibrium_step(theta, g, compliance, L_inv, qbar, f):
+    """One fixed-point step of q̄(θ) of finger ``f``, the link posture in static equilibrium with its motors
+    at ``theta[3f : 3f + 3]``; ``g`` (n,4) holds g(S q̄) at the previous q̄, ``compliance`` (n,3,3)
+    (LᵀKL)⁻¹, ``qbar`` (n,3) receives the step (row ``f``).
 
-    ``Lᵀ K (θ − L q̄) = Sᵀ g(S q̄)`` is solved by ``q̄ ← L⁻¹θ − (LᵀKL)⁻¹ Sᵀ g`` with ``g`` evaluated
-    at the previous q̄ (controller.md §3); ``compliance`` is (LᵀKL)⁻¹.  The step contracts by about
-    |∂g/∂q| / K ≈ 10⁻³, so warm-started once per 5 kHz tick it tracks the fixed point.
+    ``Lᵀ K (θ − L q̄) = Sᵀ g(S q̄)`` is solved by ``q̄ ← L⁻¹θ − (LᵀKL)⁻¹ Sᵀ g`` (controller.md §3).  The step
+    contracts by about |∂g/∂q| / K ≈ 10⁻³, so warm-started once per 5 kHz tick it tracks the fixed point.
     """
-    g0, g1, g2 = g4[0], g4[1], g4[2] + g4[3]
+    g0, g1, g2 = g[f, 0], g[f, 1], g[f, 2] + g[f, 3]
+    t0, t1, t2 = theta[3 * f], theta[3 * f + 1], theta[3 * f + 2]
     for i in range(3):
-        q_theta = L_inv[i, 0] * theta[0] + L_inv[i, 1] * theta[1] + L_inv[i, 2] * theta[2]
-        qbar[i] = q_theta - (compliance[i, 0] * g0 + compliance[i, 1] * g1 + compliance[i, 2] * g2)
+        q_theta = L_inv[i, 0] * t0 + L_inv[i, 1] * t1 + L_inv[i, 2] * t2
+        qbar[f, i] = q_theta - (compliance[f, i, 0] * g0 + compliance[f, i, 1] * g1 + compliance[f, i, 2] * g2)
 
 
 def joint_compliance(stiffness: np.ndarray) -> np.ndarray:
@@ -236,20 +251,7 @@ class FingerChains:
     def forward(self, f: int, q4: np.ndarray):
         """(R, P, A, C, x) of finger ``f`` at link joints ``q4``."""
         R, P, A, C, x = np.empty((3, 3, 3)), np.empty((3, 3)), np.empty((4, 3)), np.empty((3, 3)), np.empty(3)
-        finger_fk(
-            np.asarray(q4, float),
-            self.base_pos[f],
-            self.base_rot[f],
-            self.off[f],
-            self.axes[f],
-            self.com[f],
-            self.tip[f],
-            R,
-            P,
-            A,
-            C,
-            x,
-        )
+        finger_fk(np.ascontiguousarray(q4, dtype=float), self.compiled(), f, R, P, A, C, x)
         return R, P, A, C, x
 
     def tip_position(self, f: int, q4: np.ndarray) -> np.ndarray:
@@ -258,28 +260,18 @@ class FingerChains:
     def tip_jacobian(self, f: int, q4: np.ndarray) -> np.ndarray:
         """∂x/∂q4 (3,4) of the fingertip pad."""
         R, P, A, C, x = self.forward(f, q4)
-        J = np.empty((3, 4))
-        point_jacobian(x, 2, A, P, J)
-        return J
+        J = np.empty((1, 3, 4))
+        point_jacobian(x[0], x[1], x[2], 2, A, P, J, 0)
+        return J[0]
 
     def _dynamics(self, f: int, q4: np.ndarray, with_mass: bool):
         R, P, A, C, x = self.forward(f, q4)
-        g, M = np.empty(4), np.empty((4, 4))
-        link_dynamics(
-            self.mass[f],
-            self.inertia[f],
-            self.gravity,
-            R,
-            A,
-            P,
-            C,
-            np.empty((3, 3, 4)),
-            np.empty((4, 3)),
-            g,
-            M,
-            with_mass,
-        )
-        return g, M
+        g, M = np.empty((self.mass.shape[0], 4)), np.empty((4, 4))
+        Jc = np.empty((3, 3, 4))
+        link_gravity(self.mass, self.gravity, f, A, P, C, Jc, g)
+        if with_mass:
+            link_inertia(self.mass, self.inertia, f, R, A, Jc, np.empty((3, 4, 3)), M)
+        return g[f], M
 
     def holding_torque(self, f: int, q4: np.ndarray) -> np.ndarray:
         """g(q) (4,) of finger ``f``."""
@@ -291,11 +283,11 @@ class FingerChains:
 
     def equilibrium(self, f: int, theta: np.ndarray, stiffness: np.ndarray, iterations: int = 20) -> np.ndarray:
         """q̄(θ) (3,) of finger ``f``, iterated to convergence (for resets and tests)."""
-        theta = np.asarray(theta, float)
-        compliance = joint_compliance(stiffness)
-        qbar = L_INV @ theta
+        theta = np.ascontiguousarray(theta, dtype=float)
+        compliance = joint_compliance(stiffness)[None]
+        qbar = (L_INV @ theta)[None]
         q4 = np.empty(4)
         for _ in range(iterations):
-            fold_distal(qbar, q4)
-            gravity_equilibrium_step(theta, self.holding_torque(f, q4), compliance, L_INV, qbar)
-        return qbar
+            fold_distal(qbar[0], q4)
+            gravity_equilibrium_step(theta, self.holding_torque(f, q4)[None], compliance, L_INV, qbar, 0)
+        return qbar[0]

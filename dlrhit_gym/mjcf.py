@@ -134,6 +134,7 @@ def hand_xml(p: HandParams | None = None) -> str:
         )
         excludes.append(f'    <exclude name="{f}_palm" body1="palm" body2="{f}_proximal"/>')
         sensors.append(f'    <framepos name="{f}_tip_pos" objtype="site" objname="{f}_tip"/>')
+        sensors.append(f'    <contact name="{f}_tip_force" geom1="{f}_tip" data="force" reduce="netforce" num="1"/>')
     lay = p.layout
     nl = "\n"
     return f"""<!-- DLR/HIT Hand II, right hand, with elastic differential transmissions.

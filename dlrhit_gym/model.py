@@ -120,6 +120,7 @@ class HandIndex:
     tendon: np.ndarray  # (n, 3)
     tip_site: np.ndarray  # (n,)
     tip_geom: np.ndarray  # (n,)
+    tip_force_adr: np.ndarray  # (n,) sensordata address of the fingertip contact sensor (net force, 3)
     distal_body: np.ndarray  # (n,)
     link_body: np.ndarray  # (n, 3) proximal, medial, distal
 
@@ -140,6 +141,7 @@ class HandIndex:
             tendon=np.array([[model.tendon(f"{f}_spring_{m}").id for m in MOTORS] for f in fingers]),
             tip_site=np.array([model.site(f"{f}_tip").id for f in fingers]),
             tip_geom=np.array([model.geom(f"{f}_tip").id for f in fingers]),
+            tip_force_adr=np.array([model.sensor_adr[model.sensor(f"{f}_tip_force").id] for f in fingers]),
             distal_body=np.array([model.body(f"{f}_distal").id for f in fingers]),
             link_body=np.array(
                 [[model.body(f"{f}_{b}").id for b in ("proximal", "medial", "distal")] for f in fingers]

@@ -38,21 +38,16 @@ def transition_coefficients(sigma: float, inertia: float, dt: float):
     return a1, a2, a3
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")  # inlined into the 5 kHz loop: a call would refcount every array argument
 def ekf_update(x, P, theta_meas, tau_meas, inertia, dt, q, r, band):
     """One predict + update of the EKF for every motor, in place.
 
     ``x`` (m,5) and ``P`` (m,5,5) hold the estimates, ``theta_meas`` and ``tau_meas`` (m,) the new
     measurements, ``inertia`` (m,) the motor inertia B, ``q`` (5,) the process noise intensities
     (per second), ``r`` (2,) the variances of the θ and τ measurements, ``band`` the smoothed-sign
-    limit of (36).
+    limit of (36).  The symmetric P is handled as its 15 upper entries in local variables (at this size
+    array traffic, not arithmetic, is the cost).
     """
-    F = np.empty((2, N_STATE))
-    FP = np.empty((N_STATE, N_STATE))
-    K0 = np.empty(N_STATE)
-    K2 = np.empty(N_STATE)
-    row0 = np.empty(N_STATE)
-    row2 = np.empty(N_STATE)
     for i in range(x.shape[0]):
         th, v, tau, b, c = x[i, 0], x[i, 1], x[i, 2], x[i, 3], x[i, 4]
         s = smoothed_sign(v, band)
@@ -61,63 +56,86 @@ def ekf_update(x, P, theta_meas, tau_meas, inertia, dt, q, r, band):
         a1, a2, a3 = transition_coefficients(sigma, inertia[i], dt)
         # friction, linearised about v: f(v') ≈ f(v) + σ (v' − v)  →  B v̇ = τ_eff − σ v'
         tau_eff = tau - c * s + c * ds * v
-        x[i, 0] = th + a2 * v + a3 * tau_eff
-        x[i, 1] = a1 * v + a2 / inertia[i] * tau_eff
+        x0 = th + a2 * v + a3 * tau_eff
+        x1 = a1 * v + a2 / inertia[i] * tau_eff
         # F = ∂x⁺/∂x: (37) extended by the friction-parameter columns of (35); rows τ, b, c are identity
-        F[0, 0], F[0, 1], F[0, 2], F[0, 3], F[0, 4] = 1.0, a2, a3, -a3 * v, -a3 * s
+        f01, f02, f03, f04 = a2, a3, -a3 * v, -a3 * s
         g = a2 / inertia[i]
-        F[1, 0], F[1, 1], F[1, 2], F[1, 3], F[1, 4] = 0.0, a1, g, -g * v, -g * s
-        Pi = P[i]
-        # P⁻ = F P Fᵀ + Q, using the identity rows of F
-        for a in range(2):
-            for bb in range(N_STATE):
-                acc = 0.0
-                for k in range(N_STATE):
-                    acc += F[a, k] * Pi[k, bb]
-                FP[a, bb] = acc
-        for a in range(2, N_STATE):
-            FP[a, :] = Pi[a, :]
-        for a in range(N_STATE):
-            for bb in range(2):
-                acc = 0.0
-                for k in range(N_STATE):
-                    acc += FP[a, k] * F[bb, k]
-                Pi[a, bb] = acc
-        for a in range(2):
-            for bb in range(2, N_STATE):
-                Pi[a, bb] = FP[a, bb]
+        f11, f12, f13, f14 = a1, g, -g * v, -g * s
+        p00, p01, p02, p03, p04 = P[i, 0, 0], P[i, 0, 1], P[i, 0, 2], P[i, 0, 3], P[i, 0, 4]
+        p11, p12, p13, p14 = P[i, 1, 1], P[i, 1, 2], P[i, 1, 3], P[i, 1, 4]
+        p22, p23, p24 = P[i, 2, 2], P[i, 2, 3], P[i, 2, 4]
+        p33, p34, p44 = P[i, 3, 3], P[i, 3, 4], P[i, 4, 4]
+        # P⁻ = F P Fᵀ + Q: rows 0, 1 of F P, then their products with Fᵀ; rows τ, b, c of F are identity
+        r00 = p00 + f01 * p01 + f02 * p02 + f03 * p03 + f04 * p04
+        r01 = p01 + f01 * p11 + f02 * p12 + f03 * p13 + f04 * p14
+        r02 = p02 + f01 * p12 + f02 * p22 + f03 * p23 + f04 * p24
+        r03 = p03 + f01 * p13 + f02 * p23 + f03 * p33 + f04 * p34
+        r04 = p04 + f01 * p14 + f02 * p24 + f03 * p34 + f04 * p44
+        r11 = f11 * p11 + f12 * p12 + f13 * p13 + f14 * p14
+        r12 = f11 * p12 + f12 * p22 + f13 * p23 + f14 * p24
+        r13 = f11 * p13 + f12 * p23 + f13 * p33 + f14 * p34
+        r14 = f11 * p14 + f12 * p24 + f13 * p34 + f14 * p44
+        p00 = r00 + f01 * r01 + f02 * r02 + f03 * r03 + f04 * r04
+        p01 = f11 * r01 + f12 * r02 + f13 * r03 + f14 * r04
+        p11 = f11 * r11 + f12 * r12 + f13 * r13 + f14 * r14
+        p02, p03, p04 = r02, r03, r04
+        p12, p13, p14 = r12, r13, r14
         # b and c are adapted only while the motor slides (|θ̇| > limit), where (28) holds; in stiction
         # the friction torque is indeterminate and would drive ĉ up (Schmidt "consider" update below)
-        adapt = abs(x[i, 1]) > band
-        for a in range(N_STATE if adapt else 3):
-            Pi[a, a] += q[a] * dt
+        adapt = abs(x1) > band
+        p00 += q[0] * dt
+        p11 += q[1] * dt
+        p22 += q[2] * dt
+        if adapt:
+            p33 += q[3] * dt
+            p44 += q[4] * dt
         # update (32) with H selecting θ (row 0) and τ (row 2)
-        s00 = Pi[0, 0] + r[0]
-        s02 = Pi[0, 2]
-        s22 = Pi[2, 2] + r[1]
-        det = s00 * s22 - s02 * s02
-        i00, i02, i22 = s22 / det, -s02 / det, s00 / det
-        e0 = theta_meas[i] - x[i, 0]
-        e2 = tau_meas[i] - x[i, 2]
-        for a in range(N_STATE):
-            K0[a] = Pi[a, 0] * i00 + Pi[a, 2] * i02
-            K2[a] = Pi[a, 0] * i02 + Pi[a, 2] * i22
+        s00 = p00 + r[0]
+        s22 = p22 + r[1]
+        det = s00 * s22 - p02 * p02
+        i00, i02, i22 = s22 / det, -p02 / det, s00 / det
+        e0 = theta_meas[i] - x0
+        e2 = tau_meas[i] - tau
+        k00, k20 = p00 * i00 + p02 * i02, p00 * i02 + p02 * i22
+        k01, k21 = p01 * i00 + p12 * i02, p01 * i02 + p12 * i22
+        k02, k22 = p02 * i00 + p22 * i02, p02 * i02 + p22 * i22
+        k03, k23 = p03 * i00 + p23 * i02, p03 * i02 + p23 * i22
+        k04, k24 = p04 * i00 + p24 * i02, p04 * i02 + p24 * i22
         if not adapt:
-            K0[3] = K0[4] = K2[3] = K2[4] = 0.0
-        for a in range(N_STATE):
-            x[i, a] += K0[a] * e0 + K2[a] * e2
-        row0[:] = Pi[0]
-        row2[:] = Pi[2]
-        for a in range(N_STATE):  # P⁺ = P⁻ − K H P⁻, kept exactly symmetric
-            for bb in range(a, N_STATE):
-                val = Pi[a, bb] - (K0[a] * row0[bb] + K2[a] * row2[bb])
-                Pi[a, bb] = val
-                Pi[bb, a] = val
-        # friction coefficients are non-negative
-        if x[i, 3] < 0.0:
-            x[i, 3] = 0.0
-        if x[i, 4] < 0.0:
-            x[i, 4] = 0.0
+            k03 = k04 = k23 = k24 = 0.0
+        x[i, 0] = x0 + (k00 * e0 + k20 * e2)
+        x[i, 1] = x1 + (k01 * e0 + k21 * e2)
+        x[i, 2] = tau + (k02 * e0 + k22 * e2)
+        x[i, 3] = max(b + (k03 * e0 + k23 * e2), 0.0)  # friction coefficients are non-negative
+        x[i, 4] = max(c + (k04 * e0 + k24 * e2), 0.0)
+        # P⁺ = P⁻ − K H P⁻ (H P⁻ = rows 0 and 2 of P⁻), written symmetric
+        q00 = p00 - (k00 * p00 + k20 * p02)
+        q01 = p01 - (k00 * p01 + k20 * p12)
+        q02 = p02 - (k00 * p02 + k20 * p22)
+        q03 = p03 - (k00 * p03 + k20 * p23)
+        q04 = p04 - (k00 * p04 + k20 * p24)
+        q11 = p11 - (k01 * p01 + k21 * p12)
+        q12 = p12 - (k01 * p02 + k21 * p22)
+        q13 = p13 - (k01 * p03 + k21 * p23)
+        q14 = p14 - (k01 * p04 + k21 * p24)
+        q22 = p22 - (k02 * p02 + k22 * p22)
+        q23 = p23 - (k02 * p03 + k22 * p23)
+        q24 = p24 - (k02 * p04 + k22 * p24)
+        q33 = p33 - (k03 * p03 + k23 * p23)
+        q34 = p34 - (k03 * p04 + k23 * p24)
+        q44 = p44 - (k04 * p04 + k24 * p24)
+        P[i, 0, 0], P[i, 1, 1], P[i, 2, 2], P[i, 3, 3], P[i, 4, 4] = q00, q11, q22, q33, q44
+        P[i, 0, 1] = P[i, 1, 0] = q01
+        P[i, 0, 2] = P[i, 2, 0] = q02
+        P[i, 0, 3] = P[i, 3, 0] = q03
+        P[i, 0, 4] = P[i, 4, 0] = q04
+        P[i, 1, 2] = P[i, 2, 1] = q12
+        P[i, 1, 3] = P[i, 3, 1] = q13
+        P[i, 1, 4] = P[i, 4, 1] = q14
+        P[i, 2, 3] = P[i, 3, 2] = q23
+        P[i, 2, 4] = P[i, 4, 2] = q24
+        P[i, 3, 4] = P[i, 4, 3] = q34
 
 
 def ekf_initial_state(theta: np.ndarray, viscous: np.ndarray, coulomb: np.ndarray):

@@ -166,6 +166,11 @@ class ControllerParams:
     singularity_damping: float = 1e-3  # relative damped-least-squares term regularizing Λ near a stretched finger
     target_time_constant: float = 0.005  # s, first-order filter on x_d and K_x inside the 5 kHz loop
     max_target_rate: float = 0.5  # m/s, rate limit on the filtered x_d
+    # How often the damping design (M(q̄), Λ (15), double diagonalization) is recomputed; D_x is held in
+    # between.  A choice of this package, not the paper's (which does not say): Λ changes with the posture
+    # and K_x through a 5 ms filter, both slow against 1 ms, and any symmetric positive definite D_x keeps
+    # the passivity argument of the stability proof.  control_hz recomputes it every tick.
+    damping_design_hz: float = 1000.0
 
 
 @dataclass(frozen=True)

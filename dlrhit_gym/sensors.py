@@ -14,8 +14,26 @@ def quantize(angle: float, resolution: float) -> float:
     return np.round(angle / resolution) * resolution
 
 
-def torque_noise(rng: np.random.Generator, n_ticks: int, shape: tuple[int, ...], sigma: float) -> np.ndarray:
-    """Gaussian torque-sensor noise for ``n_ticks`` control ticks, drawn from the hand's own generator."""
-    if sigma <= 0.0:
-        return np.zeros((n_ticks, *shape))
-    return rng.normal(0.0, sigma, size=(n_ticks, *shape))
+class TorqueNoise:
+    """Gaussian torque-sensor noise of ``width`` sensors per tick from the hand's own generator.
+
+    Standard normals are drawn in blocks and handed out tick by tick: the same numbers as one draw per run
+    (numpy's generator yields one stream whatever the sizes asked), without a draw's fixed cost every run.
+    """
+
+    BLOCK = 16384  # standard normals per draw
+
+    def __init__(self, rng: np.random.Generator, width: int):
+        self.rng, self.width = rng, int(width)
+        self._buffer = np.empty(0)
+
+    def take(self, n_ticks: int, sigma: float) -> np.ndarray:
+        """(n_ticks, width) noise of standard deviation ``sigma`` [N·m] (zeros for ``sigma`` <= 0)."""
+        n = n_ticks * self.width
+        if sigma <= 0.0:
+            return np.zeros((n_ticks, self.width))
+        if self._buffer.size < n:
+            fresh = self.rng.standard_normal(max(self.BLOCK, n - self._buffer.size))
+            self._buffer = np.concatenate([self._buffer, fresh])
+        z, self._buffer = self._buffer[:n], self._buffer[n:]
+        return (sigma * z).reshape(n_ticks, self.width)

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from dlrhit_gym import Hand, HandParams
+from dlrhit_gym.contacts import contact_forces
 from dlrhit_gym.experiments import series_stiffness_force
 from dlrhit_gym.hand import SimulationUnstable
 from dlrhit_gym.kinematics import L_INV, joint_compliance
@@ -167,6 +168,35 @@ def test_displacement_under_a_tip_force_matches_the_series_compliance():
     assert np.linalg.norm(measured) > 2e-3
 
 
+def _step_response(damping_design_hz: float) -> np.ndarray:
+    p = HandParams()
+    params = dataclasses.replace(p, controller=dataclasses.replace(p.controller, damping_design_hz=damping_design_hz))
+    hand = Hand(scene="free", fingers=("index",), seed=0, params=params, perfect_sensors=True)
+    hand.set_target(hand.target + [[0.0, 0.005, -0.003]], stiffness=[[300, 800, 1500]])
+    return hand.run(0.3, record=True).tip[:, 0]
+
+
+def test_damping_designed_at_1_khz_follows_the_per_tick_design():
+    """D_x designed every 5th tick and held (the default, 1 kHz) against D_x designed every tick (5 kHz): the
+    fingertip's response to a 5.8 mm step of x_d differs by under 1 % of the step."""
+    held, every_tick = _step_response(1000.0), _step_response(5000.0)
+    deviation = np.abs(held - every_tick).max()
+    assert 0.0 < deviation < 0.01 * np.hypot(0.005, 0.003)  # > 0: the design really is held between ticks
+    with pytest.raises(ValueError, match="damping_design_hz"):
+        _step_response(0.0)
+
+
+def test_noise_drawn_in_blocks_is_the_noise_of_one_draw_per_run():
+    from dlrhit_gym.sensors import TorqueNoise
+
+    noise = TorqueNoise(np.random.default_rng(5), 6)
+    blocks = [noise.take(n, 2e-3) for n in (3, 40000, 1, 250)]
+    reference = np.random.default_rng(5)
+    for block in blocks:
+        np.testing.assert_array_equal(block, reference.normal(0.0, 2e-3, size=block.shape))
+    assert not np.any(noise.take(4, 0.0))
+
+
 # ---------------------------------------------------------------- wall contact (Fig. 3)
 def _press(K_x: float, penetration: float):
     hand = Hand(scene="wall", fingers=("index",), seed=0)
@@ -199,6 +229,43 @@ def test_steady_wall_force_matches_the_commanded_stiffness(K_x):
     assert abs(hand.surface.normal @ (hand.tip_position()[0] - hand.surface.point)) < 5e-4
 
 
+def test_sampled_contact_forces_are_the_solver_forces_on_the_finger():
+    """Hand.tip_force (MuJoCo's contact sensor) and the in-loop samples of run_sampled against the forces read
+    straight from the constraint solver (contacts.contact_forces, the efc_force of every contact)."""
+    f_n, _, _, hand = _press(500.0, 0.003)
+    ref = contact_forces(hand.model, hand.data, hand.index.tip_geom)
+    np.testing.assert_allclose(hand.tip_force(), ref, rtol=1e-12, atol=1e-12)  # the finger's force, not the wall's
+    assert ref[0] @ hand.surface.normal > 1.0  # the wall pushes the pad back along its normal
+    samples = hand.run_sampled(0.1, 25)  # every 20 ticks
+    assert samples.force.shape == samples.tip.shape == (25, 1, 3)
+    np.testing.assert_array_equal(samples.force[-1], hand.tip_force())
+    np.testing.assert_array_equal(samples.tip[-1], hand.tip_position())
+    # in the steady press each in-loop sample (the force of one physics step earlier) is the same force
+    np.testing.assert_allclose(samples.force[:, 0], np.broadcast_to(ref[0], (25, 3)), rtol=0, atol=0.02 * f_n)
+    np.testing.assert_allclose(samples.tip[:, 0], np.broadcast_to(hand.tip_position()[0], (25, 3)), atol=2e-5)
+    with pytest.raises(ValueError, match="n_samples"):
+        hand.run_sampled(0.1, 7)  # 500 ticks are not 7 equal parts
+
+
+def test_recorded_runs_replay_through_bare_mujoco_to_the_same_state():
+    """Hand.recording keeps each run's start and torques; MuJoCo alone, fed those torques, lands on the same
+    state (the referee of the throughput benchmarks)."""
+    from dlrhit_gym.bench.bare import BareReplay
+
+    hand = Hand(scene="wall", fingers=("index",), seed=0)
+    hand.set_target(hand.target - 0.015 * hand.surface.normal)  # into the wall: contacts in the replay
+    with hand.recording() as records:
+        assert hand.run(0.1) is None
+        hand.run_sampled(0.1, 5)
+    assert len(records) == 2 and records[1].trace.motor_torque.shape == (500, 1, 3)
+    assert hand.tip_force()[0] @ hand.surface.normal > 0.5
+    bare = BareReplay(hand.model, hand.index.actuator, hand.n_sub)
+    bare.seconds(records[1])
+    np.testing.assert_array_equal(bare.final_qpos(), hand.data.qpos)
+    hand.run(0.01)  # outside the block nothing is kept
+    assert len(records) == 2
+
+
 def test_larger_stiffness_presses_harder():
     f_soft = _press(300.0, 0.003)[0]
     f_stiff = _press(900.0, 0.003)[0]
@@ -228,6 +295,23 @@ def test_the_kernel_loads_the_mujoco_library_of_the_running_bindings():
     assert mujoco_library(["libmujoco.4.1.0.dylib", "x.dylib"], "4.1.0") == "libmujoco.4.1.0.dylib"
     assert mujoco_library(["libmujoco.so.4.0.1"], "4.1.0") == "libmujoco.so.4.0.1"
     assert mujoco_library(["_structs.so"], "4.1.0") is None
+
+
+def test_commands_of_any_memory_layout_run_the_one_compiled_kernel():
+    """Hand calls its compiled kernel without numba's type dispatch, so every command it passes must keep its
+    type: Fortran-ordered or broadcast inputs become C-contiguous float arrays and give the same run."""
+    from dlrhit_gym import _kernel
+
+    tips, compiled = {}, []
+    for order in ("C", "F"):
+        hand = Hand(scene="free", fingers=("index", "thumb"), seed=0)
+        x_d = np.asarray(hand.target + 0.003, order=order)
+        hand.set_target(x_d, stiffness=np.asarray(np.full((2, 3), 400.0), order=order), damping_ratio=0.8)
+        hand.run(0.05)
+        tips[order] = hand.tip_position()
+        compiled.append(len(_kernel.run_ticks.overloads))
+    np.testing.assert_array_equal(tips["C"], tips["F"])
+    assert compiled[0] == compiled[1]  # no second specialisation
 
 
 def test_compiled_functions_take_few_named_arguments():

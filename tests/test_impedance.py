@@ -97,12 +97,12 @@ def test_torque_loop_shapes_the_motor_inertia():
     B, Bt = np.full(3, 4e-3), np.full(3, 8e-4)
     u, tau_s, tau_f = rng.normal(size=3), rng.normal(size=3), rng.normal(size=3) * 0.04
     tau_m = np.empty(3)
-    torque_loop(u, tau_s, B, Bt, np.zeros(3), tau_m)
+    torque_loop(u, 0, tau_s, B, Bt, np.zeros(3), tau_m)
     acc_plant = (tau_m - tau_s - tau_f) / B
     acc_shaped = (u - tau_s - Bt / B * tau_f) / Bt
     np.testing.assert_allclose(acc_plant, acc_shaped)
     # friction compensation adds τ̂_f: a perfect estimate removes friction from the closed loop
-    torque_loop(u, tau_s, B, Bt, tau_f, tau_m)
+    torque_loop(u, 0, tau_s, B, Bt, tau_f, tau_m)
     np.testing.assert_allclose((tau_m - tau_s - tau_f) / B, (u - tau_s) / Bt)
 
 

@@ -1,10 +1,11 @@
 """Env steps per second of every task at the default rates (25 Hz policy, 5 kHz control), and the cost of one
-env step as a ratio against bare ``mujoco.mj_step`` over the same simulated time (1/25 s = 200 steps).
+env step as a ratio against bare ``mujoco.mj_step`` of the same trajectory (1/25 s = 200 steps).
 
-Both are timed in the same run on the same model: the env steps with a fixed action from a reset state;
-bare: a copy of the env's MjData stepped from the state the env reached, the motor torques held.  Best of
-several repeats.  The env step includes everything a policy pays for: action mapping, the compiled 5 kHz
-loop, the force sampling of the contact tasks, observation, reward and info.
+A first pass records every step of a seeded episode with a fixed action (:meth:`~dlrhit_gym.Hand.recording`);
+the timed pass makes the same steps again, each followed by the bare replay of its recorded motor torques
+(:class:`~dlrhit_gym.bench.bare.BareReplay`).  The env step includes everything a policy pays for: action
+mapping, the compiled 5 kHz loop with its 250 Hz contact-force samples, observation, reward and info.  The
+ratio is the median over repeats, the times the best.
 
     python benchmarks/env_throughput.py [--seconds 2] [--repeats 3] [--task DLRHit/HandReach-v0 ...]
 """
@@ -12,47 +13,46 @@ loop, the force sampling of the contact tasks, observation, reward and info.
 from __future__ import annotations
 
 import argparse
-import time
+import statistics
 
 import gymnasium as gym
-import mujoco
 import numpy as np
 
 import dlrhit_gym.envs  # noqa: F401  (registers the tasks)
 from dlrhit_gym.envs import ENV_IDS
 
+from .bare import BareReplay
+from .throughput import check_same_trajectory, paired_cost
+
 TASKS = [t for t in ENV_IDS if t != "DLRHit/HandReachDense-v0"]  # same dynamics as HandReach-v0
 
 
+def step_cost(task: str, seconds: float = 2.0, repeats: int = 3) -> dict:
+    """``task``, ``steps_per_s`` (env steps per wall second), ``step_ms``, ``mj_step_ms`` (bare ``mj_step`` over
+    one step's trajectory) and ``ratio`` = step / bare."""
+    env = gym.make(task, disable_env_checker=True).unwrapped  # no TimeLimit: one long episode per repeat
+    action = np.zeros(env.action_space.shape, np.float32)
+    env.reset(seed=0)
+    env.step(action)  # compile / load the kernels
+    n = max(1, int(round(seconds * env.policy_hz)))
+    env.reset(seed=0)
+    with env.hand.recording() as records:
+        for _ in range(n):
+            env.step(action)
+    if len(records) != n:
+        raise RuntimeError(f"{task}: {len(records)} runs of the hand in {n} steps (one per step expected)")
+    bare = BareReplay(env.model, env.hand.index.actuator, env.hand.n_sub)
+    full, replay = paired_cost(lambda k: env.step(action), records, bare, repeats, lambda: env.reset(seed=0))
+    check_same_trajectory(env.data, bare)
+    env.close()
+    f, b = min(full) / n, min(replay) / n
+    ratio = statistics.median(x / y for x, y in zip(full, replay, strict=True))
+    return {"task": task, "steps_per_s": 1.0 / f, "step_ms": 1e3 * f, "mj_step_ms": 1e3 * b, "ratio": ratio}
+
+
 def env_throughput(tasks=None, seconds: float = 2.0, repeats: int = 3) -> list[dict]:
-    """One row per task: ``task``, ``steps_per_s`` (env steps per wall second), ``step_ms``, ``mj_step_ms``
-    (bare ``mj_step`` over one step's simulated time) and ``ratio`` = step_ms / mj_step_ms."""
-    rows = []
-    for task in tasks or TASKS:
-        env = gym.make(task, disable_env_checker=True).unwrapped  # no TimeLimit: one long episode per repeat
-        action = np.zeros(env.action_space.shape, np.float32)
-        env.reset(seed=0)
-        env.step(action)  # compile / load the kernels
-        n = max(1, int(round(seconds * env.policy_hz)))
-        bare_data = mujoco.MjData(env.model)
-        full, bare = [], []
-        for _ in range(repeats):
-            env.reset(seed=0)
-            t0 = time.perf_counter()
-            for _ in range(n):
-                env.step(action)
-            full.append((time.perf_counter() - t0) / n)
-            mujoco.mj_copyData(bare_data, env.model, env.data)
-            m, step = env.model, mujoco.mj_step
-            ticks = n * env.ticks_per_step * env.hand.n_sub
-            t0 = time.perf_counter()
-            for _ in range(ticks):
-                step(m, bare_data)
-            bare.append((time.perf_counter() - t0) / n)
-        f, b = min(full), min(bare)
-        rows.append({"task": task, "steps_per_s": 1.0 / f, "step_ms": 1e3 * f, "mj_step_ms": 1e3 * b, "ratio": f / b})
-        env.close()
-    return rows
+    """One :func:`step_cost` row per task (default: every task)."""
+    return [step_cost(task, seconds, repeats) for task in tasks or TASKS]
 
 
 def main(argv: list[str] | None = None) -> list[dict]:

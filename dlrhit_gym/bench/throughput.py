@@ -1,15 +1,16 @@
-"""Cost of one 5 kHz control tick of the full stack, as a ratio against bare ``mujoco.mj_step``.
+"""Cost of one 5 kHz control tick of the full stack, as a ratio against bare ``mujoco.mj_step`` of the same
+trajectory; then the same for an env step of every task, and the native vector env against ``SyncVectorEnv``.
 
 Full stack = plant step + encoder quantization + torque noise + EKF for every motor + friction
 compensation + q̄(θ) gravity compensation + impedance law with double-diagonalization damping +
-torque loop.  Both are timed in the same run on the same model (bare: a copy of the hand's MjData
-stepped from the same state with the motor torques held), best of several repeats.
+torque loop.  Bare = :class:`~dlrhit_gym.bench.bare.BareReplay`: the recorded motor torques of the same
+run replayed through MuJoCo alone (same states, contacts and solver work; compiled, no Python per step).
+The timed pass alternates chunks of the full run with the bare replay of the same chunk, so that both see
+the same machine load; the ratio is the median over repeats, the times the best.
 
-Then the env steps per second of every task (``benchmarks/env_throughput.py``).
+    python benchmarks/throughput.py [--seconds 2] [--repeats 5] [--no-envs] [--no-vector] [--json FILE]
 
-    python benchmarks/throughput.py [--seconds 2] [--repeats 5] [--no-envs] [--json FILE]
-
-``--json FILE`` writes both tables, the versions and the machine beside the printed tables.
+``--json FILE`` writes every table, the versions and the machine beside the printed tables.
 """
 
 from __future__ import annotations
@@ -18,35 +19,57 @@ import argparse
 import json
 import os
 import platform
+import statistics
 import time
 from pathlib import Path
 
 import mujoco
+import numpy as np
 
 from dlrhit_gym import FINGERS, Hand
 
+from .bare import BareReplay
 
-def tick_cost(fingers, seconds: float = 2.0, repeats: int = 5) -> dict:
-    """Seconds per control tick of the full stack and of bare mj_step, and their ratio (best of ``repeats``)."""
+
+def paired_cost(advance, records, bare: BareReplay, repeats: int, restart) -> tuple[list[float], list[float]]:
+    """Per repeat the wall seconds of the full runs and of their bare replays, alternating run by run:
+    ``restart()`` resets to the recorded start, ``advance(k)`` makes run ``k`` again."""
+    torques = [bare.torques(r) for r in records]
+    full, replay = [], []
+    for _ in range(repeats):
+        restart()
+        f = b = 0.0
+        for k, (record, tau) in enumerate(zip(records, torques, strict=True)):
+            t0 = time.perf_counter()
+            advance(k)
+            f += time.perf_counter() - t0
+            b += bare.seconds(record, tau)
+        full.append(f)
+        replay.append(b)
+    return full, replay
+
+
+def check_same_trajectory(data: mujoco.MjData, bare: BareReplay) -> None:
+    if not np.array_equal(data.qpos, bare.final_qpos()):
+        raise RuntimeError("the bare replay left the recorded trajectory: the comparison would be unfair")
+
+
+def tick_cost(fingers, seconds: float = 2.0, repeats: int = 5, chunk: float = 0.2) -> dict:
+    """Seconds per control tick of the full stack and of bare mj_step over the same trajectory, and their ratio."""
     hand = Hand(scene="free", fingers=fingers, seed=0)
     hand.run(0.01)  # compile / load the kernel
-    n_ticks = int(seconds * hand.control_hz)
-    bare_data = mujoco.MjData(hand.model)
-    full, bare = [], []
-    for _ in range(repeats):
-        hand.reset()
-        t0 = time.perf_counter()
-        hand.run(seconds)
-        full.append((time.perf_counter() - t0) / n_ticks)
-        mujoco.mj_copyData(bare_data, hand.model, hand.data)
-        step = mujoco.mj_step
-        m = hand.model
-        t0 = time.perf_counter()
-        for _ in range(n_ticks * hand.n_sub):
-            step(m, bare_data)
-        bare.append((time.perf_counter() - t0) / n_ticks)
-    f, b = min(full), min(bare)
-    return {"fingers": len(fingers), "tick_us": f * 1e6, "mj_step_us": b * 1e6, "ratio": f / b, "ticks_per_s": 1.0 / f}
+    n_chunks = max(1, int(round(seconds / chunk)))
+    hand.reset(seed=0)
+    with hand.recording() as records:
+        for _ in range(n_chunks):
+            hand.run(chunk)
+    bare = BareReplay(hand.model, hand.index.actuator, hand.n_sub)
+    full, replay = paired_cost(lambda k: hand.run(chunk), records, bare, repeats, lambda: hand.reset(seed=0))
+    check_same_trajectory(hand.data, bare)
+    n_ticks = sum(len(r.trace.time) for r in records)
+    f, b = min(full) / n_ticks, min(replay) / n_ticks
+    ratio = statistics.median(x / y for x, y in zip(full, replay, strict=True))
+    return {"fingers": len(fingers), "tick_us": f * 1e6, "mj_step_us": b * 1e6, "ratio": ratio, "ticks_per_s": 1.0 / f}
 
 
 def main(argv: list[str] | None = None) -> list[dict]:
@@ -54,26 +77,33 @@ def main(argv: list[str] | None = None) -> list[dict]:
     ap.add_argument("--seconds", type=float, default=2.0, help="simulated seconds per repeat")
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--no-envs", action="store_true", help="skip the env-step timings")
+    ap.add_argument("--no-vector", action="store_true", help="skip the vector-env timings")
     ap.add_argument("--json", type=Path, default=None, metavar="FILE", help="also write the results as JSON")
     args = ap.parse_args(argv)
     rows = [tick_cost(f, args.seconds, args.repeats) for f in (("index",), FINGERS)]
-    print(f"{'fingers':>7} | {'tick [µs]':>9} | {'mj_step [µs]':>12} | {'ratio':>5} | {'ticks/s':>8}")
+    print(f"| {'fingers':>7} | {'tick [µs]':>9} | {'bare mj_step [µs]':>17} | {'ratio':>5} | {'ticks/s':>8} |")
+    print(f"|{'-' * 9}|{'-' * 11}|{'-' * 19}|{'-' * 7}|{'-' * 10}|")
     for r in rows:
-        cells = (f"{r['fingers']:>7}", f"{r['tick_us']:9.2f}", f"{r['mj_step_us']:12.2f}", f"{r['ratio']:5.2f}")
-        print(" | ".join(cells) + f" | {r['ticks_per_s']:8.0f}")
-    env_rows = []
+        cells = (f"{r['fingers']:>7}", f"{r['tick_us']:9.2f}", f"{r['mj_step_us']:17.2f}", f"{r['ratio']:5.2f}")
+        print("| " + " | ".join(cells) + f" | {r['ticks_per_s']:8.0f} |")
+    env_rows, vector_rows = [], []
     if not args.no_envs:
         from .env_throughput import main as env_main
 
         print()
-        env_rows = env_main([])
+        env_rows = env_main(["--seconds", str(args.seconds), "--repeats", str(args.repeats)])
+    if not args.no_vector:
+        from .vector_throughput import main as vector_main
+
+        print()
+        vector_rows = vector_main([])
     if args.json is not None:
         import numba
-        import numpy as np
 
         meta = {"mujoco": mujoco.__version__, "numpy": np.__version__, "numba": numba.__version__}
         meta["machine"] = f"{platform.machine()} {os.cpu_count()} CPUs, Python {platform.python_version()}"
+        results = {"ticks": rows, "env_steps": env_rows, "vector": vector_rows, **meta}
         args.json.parent.mkdir(parents=True, exist_ok=True)
-        args.json.write_text(json.dumps({"ticks": rows, "env_steps": env_rows, **meta}, indent=2) + "\n")
+        args.json.write_text(json.dumps(results, indent=2) + "\n")
         print(f"results in {args.json}")
     return rows

@@ -50,7 +50,8 @@ then the task's privileged extras (surface pose, object state).  ``env.unwrapped
 maps every component name (``"index/joint_torque"``, ``"goal"``, ...) to its slice.  The observation is a
 float64 Box with generous physical bounds (±1 m, ±100 N, ±1000 rad/s, ...); values are clipped to them,
 which only ever acts on a state about to be declared unstable.  The contact tasks sample the TRUE contact
-force at 250 Hz inside each step (``force_sample_hz``) for their peak-force and force-band checks.
+force at 250 Hz inside each step (``force_sample_hz``, in the compiled loop) for their peak-force and
+force-band checks.
 
 Domain randomisation (``randomize=True``) draws per episode the plant's transmission stiffness, motor
 Coulomb and viscous friction, link masses and inertias, torque-sensor noise and contact friction within
@@ -77,7 +78,7 @@ import numpy as np
 from gymnasium import spaces
 
 from ..contacts import contact_forces
-from ..hand import Hand, SimulationUnstable
+from ..hand import ContactSamples, Hand, SimulationUnstable
 from ..params import DISTAL_MAP, HandParams
 from ..workspace import CollisionCheck, fingertip_box, joint_limits
 from .arguments import arguments_table, check_choice, positive, task_value, value_range
@@ -309,13 +310,16 @@ class DLRHitEnv(gym.Env):
         self._steps = 0
 
     def _force_sampling(self, control_hz: float) -> None:
-        """Chunks of a step at whose ends the TRUE contact forces are sampled (``force_sample_hz``)."""
-        n_chunks = 1
+        """How often within a step the compiled loop samples the TRUE contact forces (``force_sample_hz``):
+        ``_n_samples`` evenly spaced ticks per step (0: none), ``_sample_dt`` apart."""
+        self._step_dt = self.ticks_per_step / control_hz
+        self._n_samples = 0
         if self.force_sample_hz > 0:
             want = max(1, int(round(self.force_sample_hz / self.policy_hz)))
-            n_chunks = max(k for k in range(1, self.ticks_per_step + 1) if self.ticks_per_step % k == 0 and k <= want)
-        self._n_chunks = n_chunks
-        self._chunk_dt = self.ticks_per_step / n_chunks / control_hz
+            self._n_samples = max(
+                k for k in range(1, self.ticks_per_step + 1) if self.ticks_per_step % k == 0 and k <= want
+            )
+        self._sample_dt = self._step_dt / max(self._n_samples, 1)
 
     # ------------------------------------------------------------------ task hooks
     def target_box(self) -> tuple[np.ndarray, np.ndarray]:
@@ -344,8 +348,9 @@ class DLRHitEnv(gym.Env):
     def _before_step(self) -> None:
         """Scheduled events (support drop, pushes) just before the simulation advances."""
 
-    def _on_chunk(self, forces: np.ndarray) -> None:
-        """After each force-sampling chunk: ``forces`` (n,3) TRUE fingertip contact forces."""
+    def _on_samples(self, samples: ContactSamples) -> None:
+        """After the simulation of a step: the TRUE fingertip contact forces and pad positions sampled in it,
+        each (S, n, 3), oldest first (tasks with ``force_sample_hz`` > 0)."""
 
     @staticmethod
     def reward_from_terms(terms: dict[str, float]) -> tuple[float, dict[str, float]]:
@@ -447,13 +452,11 @@ class DLRHitEnv(gym.Env):
         self._apply_action(a)
         self._before_step()
         try:
-            for _ in range(self._n_chunks):
-                self.hand.run(self._chunk_dt)
-                if self.force_sample_hz > 0:
-                    self._forces = self.true_tip_forces()
-                    self._on_chunk(self._forces)
-            if self.force_sample_hz <= 0:
-                self._forces = self.true_tip_forces()
+            if self._n_samples > 0:
+                self._on_samples(self.hand.run_sampled(self._step_dt, self._n_samples))
+            else:
+                self.hand.run(self._step_dt)
+            self._forces = self.true_tip_forces()
             obs = self._get_obs()
         except SimulationUnstable as e:
             self._unstable = e.reason
@@ -533,19 +536,11 @@ class DLRHitEnv(gym.Env):
         """Per finger what the hand senses and its command, then the task's extras, then (``privileged``)
         the true state: flattened in the order of :attr:`observation_layout`."""
         h = self.hand
-        fingers = np.hstack(
-            [
-                h.encoder_positions(),
-                h.velocity_estimate(),
-                h.joint_torques(),
-                h.controller_tip_position(),
-                self.force_estimates(),
-                self.controller.command_obs(),
-            ]
-        )
+        sensed = (h.encoder_positions(), h.velocity_estimate(), h.joint_torques(), h.controller_tip_position())
+        fingers = np.concatenate([*sensed, self.force_estimates(), self.controller.command_obs()], axis=1)
         parts = [fingers.ravel(), *self._task_values(self._task_observation(), self._task_names)]
         if self.privileged:
-            parts.append(np.hstack([h.tip_position(), self._forces]).ravel())
+            parts.append(np.concatenate([h.tip_position(), self._forces], axis=1).ravel())
             parts += self._task_values(self._task_privileged_observation(), self._privileged_names)
         obs = np.concatenate(parts)
         if not np.all(np.isfinite(obs)):

@@ -37,7 +37,8 @@ class ImpedanceControl:
         self.command_bounds = [(-POSITION_BOUND, POSITION_BOUND)] * 3 + [(-10.0, 10.0)] * 3 + [(0.0, 10.0)] * 3
 
     def reset(self) -> None:
-        """Nothing beyond the env's reset command (hold where the hand rests)."""
+        """Hold where the hand rests (the env's reset command); K as an action, for the observation."""
+        self._k_action = self.env.stiffness_to_action(self.env._K)
 
     def apply(self, a: np.ndarray) -> None:
         env, h = self.env, self.env.hand
@@ -46,6 +47,7 @@ class ImpedanceControl:
             h.set_target(env._x_d)
             return
         env._K = env.stiffness_from_action(a[:, 3:6])
+        self._k_action = env.stiffness_to_action(env._K)
         if env.impedance_mode == "variable":
             env._xi = env.damping_from_action(a[:, 6:9])
         with warnings.catch_warnings():  # a policy explores the whole gain box (stability.check_gain_ranges)
@@ -54,7 +56,7 @@ class ImpedanceControl:
 
     def command_obs(self) -> np.ndarray:
         env = self.env
-        return np.hstack([env._x_d, env.stiffness_to_action(env._K), env._xi])
+        return np.concatenate([env._x_d, self._k_action, env._xi], axis=1)
 
 
 class JointPositionControl:

@@ -97,17 +97,18 @@ class FingerPressEnv(DLRHitEnv):
         self._step_peak = 0.0
         self._streak = 0
         self._normal_force = 0.0
-        self._hold_samples = int(np.ceil(self.hold_seconds / self._chunk_dt - 1e-9))
+        self._hold_samples = int(np.ceil(self.hold_seconds / self._sample_dt - 1e-9))
 
     def _before_step(self):
         self._step_peak = 0.0
 
-    def _on_chunk(self, forces):
-        fn = float(forces[0] @ self.surface_normal)
-        self._normal_force = fn
-        self._peak = max(self._peak, fn)
-        self._step_peak = max(self._step_peak, fn)
-        self._streak = self._streak + 1 if abs(fn - self.target_force) < self.force_tolerance else 0
+    def _on_samples(self, samples):
+        fn = samples.force[:, 0] @ self.surface_normal
+        self._normal_force = float(fn[-1])
+        self._step_peak = max(self._step_peak, float(fn.max()))
+        self._peak = max(self._peak, self._step_peak)
+        for in_band in np.abs(fn - self.target_force) < self.force_tolerance:
+            self._streak = self._streak + 1 if in_band else 0
 
     def gap(self) -> float:
         """Distance between the fingertip capsule and the wall plane [m] (0 when touching)."""
@@ -148,7 +149,7 @@ class FingerPressEnv(DLRHitEnv):
             "normal_force": fn,
             "force_error": fn - fs,
             "peak_force": self._peak,
-            "in_band_time": self._streak * self._chunk_dt,
+            "in_band_time": self._streak * self._sample_dt,
             "target_force": fs,
             "gap": gap,
         }

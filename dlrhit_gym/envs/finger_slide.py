@@ -136,22 +136,22 @@ class FingerSlideEnv(DLRHitEnv):
     def _before_step(self):
         self._step_force_error = []
 
-    def _on_chunk(self, forces):
-        fn = float(forces[0, 2])
-        self._normal_force = fn
-        self._step_force_error.append(abs(fn - self.target_force))
-        band = abs(fn - self.target_force) < self.force_tolerance
-        xy = self.data.site_xpos[self.hand.index.tip_site[0], :2]
-        if band:
-            self._started = True
-            if self._last_band_xy is not None:
-                self._wiped += float(np.linalg.norm(xy - self._last_band_xy))
-            self._last_band_xy = xy.copy()
-        else:
-            self._last_band_xy = None
-        if self._started:
-            self._samples += 1
-            self._in_band += band
+    def _on_samples(self, samples):
+        fn = samples.force[:, 0, 2]
+        self._normal_force = float(fn[-1])
+        error = np.abs(fn - self.target_force)
+        self._step_force_error.extend(error.tolist())
+        for band, xy in zip((error < self.force_tolerance).tolist(), samples.tip[:, 0, :2], strict=True):
+            if band:
+                self._started = True
+                if self._last_band_xy is not None:
+                    self._wiped += float(np.linalg.norm(xy - self._last_band_xy))
+                self._last_band_xy = xy
+            else:
+                self._last_band_xy = None
+            if self._started:
+                self._samples += 1
+                self._in_band += band
 
     def render_markers(self):
         return [(self.start, (0.9, 0.6, 0.1, 0.8)), (self.goal, (0.1, 0.8, 0.2, 0.8))]

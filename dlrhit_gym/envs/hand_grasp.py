@@ -172,10 +172,10 @@ class HandGraspEnv(DLRHitEnv):
         self.pushed = self.pushed or push_on
         self._step_peak = 0.0
 
-    def _on_chunk(self, forces):
-        f = float(np.sqrt((forces * forces).sum(axis=1).max()))
-        self._peak = max(self._peak, f)
-        self._step_peak = max(self._step_peak, f)
+    def _on_samples(self, samples):
+        f = samples.force
+        self._step_peak = max(self._step_peak, float(np.sqrt((f * f).sum(axis=-1).max())))
+        self._peak = max(self._peak, self._step_peak)
 
     def _object_contacts(self) -> tuple[int, bool]:
         """(fingers touching the object with any link, whether it touches anything outside the hand)."""

@@ -25,20 +25,32 @@ from gymnasium.vector.utils import batch_space, concatenate, create_empty_array
 
 
 class ThreadPool:
-    """A fixed pool that maps a function over sub-environments (index, env) and returns the results."""
+    """A fixed pool that maps a function over sub-environments (index, env) and returns the results.
+
+    ``threads`` threads share the envs in contiguous groups; the calling thread works on the first group
+    itself (one hand-off fewer per step than waiting for a worker)."""
 
     def __init__(self, envs: list[gym.Env], threads: int | None = None):
         if threads is not None and int(threads) < 1:
             raise ValueError(f"threads must be >= 1 or None (one per CPU, at most one per env), got {threads}")
         self.envs = envs
         self.threads = min(len(envs), int(threads) if threads else os.cpu_count() or 1)
-        self._pool = ThreadPoolExecutor(max_workers=self.threads) if self.threads > 1 else None
+        self._pool = ThreadPoolExecutor(max_workers=self.threads - 1) if self.threads > 1 else None
 
     def map(self, fn, indices=None) -> list:
-        indices = range(len(self.envs)) if indices is None else indices
-        if self._pool is None:
+        indices = list(range(len(self.envs)) if indices is None else indices)
+        if self._pool is None or len(indices) < 2:
             return [fn(i, self.envs[i]) for i in indices]
-        return list(self._pool.map(lambda i: fn(i, self.envs[i]), indices))
+        groups = [indices[g :: self.threads] for g in range(min(self.threads, len(indices)))]
+
+        def run(group):
+            return [fn(i, self.envs[i]) for i in group]
+
+        futures = [self._pool.submit(run, group) for group in groups[1:]]
+        results = dict(zip(groups[0], run(groups[0]), strict=True))
+        for group, future in zip(groups[1:], futures, strict=True):
+            results.update(zip(group, future.result(), strict=True))
+        return [results[i] for i in indices]
 
     def close(self) -> None:
         if self._pool is not None:

@@ -1,0 +1,57 @@
+"""Bare physics over a recorded trajectory: the referee of the throughput benchmarks.
+
+A run of the Hand recorded by :meth:`~dlrhit_gym.Hand.recording` (its start state and per-tick motor
+torques) is replayed with nothing but MuJoCo: from a copy of the start state, each tick writes the recorded
+torques into ``ctrl`` and calls the C ``mj_step`` from compiled code, so the replay goes through the same
+states, contacts and solver iterations as the run, without the controller and without Python's per-call cost.
+Scheduled inputs (an env's pushes, a moved support) are set before a run and so are part of its start state.
+"""
+
+from __future__ import annotations
+
+import time
+
+import mujoco
+import numpy as np
+from numba import njit
+
+from .._kernel import mj_step
+from ..hand import RunRecord
+
+
+@njit(cache=True, nogil=True)
+def _replay(model_address, data_address, n_sub, ctrl, actuator, torques):
+    for t in range(torques.shape[0]):
+        for i in range(actuator.shape[0]):
+            ctrl[actuator[i]] = torques[t, i]
+        for _ in range(n_sub):
+            mj_step(model_address, data_address)
+
+
+class BareReplay:
+    """Times the bare replay of recorded runs of one Hand's model."""
+
+    def __init__(self, model: mujoco.MjModel, actuator: np.ndarray, n_sub: int):
+        self.model = model
+        self.data = mujoco.MjData(model)
+        self.actuator = np.ascontiguousarray(np.asarray(actuator).ravel(), dtype=np.int64)
+        self.n_sub = int(n_sub)
+        empty = np.zeros((0, self.actuator.size))  # load the compiled replay before anything is timed
+        _replay(model._address, self.data._address, self.n_sub, self.data.ctrl, self.actuator, empty)
+
+    def torques(self, record: RunRecord) -> np.ndarray:
+        """The run's motor torques per tick, (T, number of actuators), in the order of ``actuator``."""
+        tau = record.trace.motor_torque
+        return np.ascontiguousarray(tau.reshape(tau.shape[0], -1))
+
+    def seconds(self, record: RunRecord, torques: np.ndarray | None = None) -> float:
+        """Wall seconds of the bare replay of ``record`` (``torques``: :meth:`torques` precomputed)."""
+        tau = self.torques(record) if torques is None else torques
+        mujoco.mj_copyData(self.data, self.model, record.start)
+        t0 = time.perf_counter()
+        _replay(self.model._address, self.data._address, self.n_sub, self.data.ctrl, self.actuator, tau)
+        return time.perf_counter() - t0
+
+    def final_qpos(self) -> np.ndarray:
+        """The replay's last state (a check that it followed the run)."""
+        return self.data.qpos.copy()
