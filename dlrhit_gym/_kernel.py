@@ -43,6 +43,7 @@ def _load_mujoco_library() -> None:
 
 _load_mujoco_library()
 mj_step = types.ExternalFunction("mj_step", types.void(types.int64, types.int64))
+mj_forward = types.ExternalFunction("mj_forward", types.void(types.int64, types.int64))
 
 MODE_IMPEDANCE, MODE_JOINT_POSITION, MODE_MOTOR_TORQUE = 0, 1, 2
 STATUS_OK, STATUS_UNSTABLE = 0, 1
@@ -171,7 +172,8 @@ class Samples(NamedTuple):
 
 @njit(cache=True, nogil=True)  # releases the GIL: hands in threads step in parallel (envs.vector)
 def run_ticks(n_ticks, noise, plant, ch, const, cmd, st, log, samples):
-    """Advance ``n_ticks`` control ticks of ``plant.n_sub`` physics steps each; returns (status, ticks done).
+    """Advance ``n_ticks`` control ticks of ``plant.n_sub`` physics steps each, then ``mj_forward`` the final
+    state; returns (status, ticks done).
 
     ``noise`` (n_ticks, 3n): torque-sensor noise; ``plant`` :class:`Plant`, ``ch`` the controller's
     :class:`~dlrhit_gym.kinematics.ChainArrays`, ``const`` :class:`Constants`, ``cmd`` :class:`Command`,
@@ -422,7 +424,9 @@ def run_ticks(n_ticks, noise, plant, ch, const, cmd, st, log, samples):
         for k in range(plant_qvel.shape[0]):
             v = plant_qvel[k]
             if not np.isfinite(v) or abs(v) > VELOCITY_LIMIT:
+                mj_forward(plant_model_address, plant_data_address)
                 return STATUS_UNSTABLE, t + 1
+    mj_forward(plant_model_address, plant_data_address)  # positions, sensors and contacts of the final state
     return STATUS_OK, n_ticks
 
 

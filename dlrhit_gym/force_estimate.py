@@ -20,7 +20,7 @@ from .linalg3 import inv3
 _ITERATIONS = 3  # fixed-point steps of q̄(θ) from q = L⁻¹θ; each contracts the error by about 1e-3
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def force_estimates(theta, tau_s, normals, tip_length, tip_radius, ch, compliance, L_inv, out):
     """Estimated contact force (n,3) [N, world, on the finger] into ``out``.
 

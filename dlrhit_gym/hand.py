@@ -463,7 +463,7 @@ class Hand:
         samples = _kernel.Samples(sample_every, np.zeros((n_samples, self.n, 3)), np.zeros((n_samples, self.n, 3)))
         if n_ticks == 0:
             return None, ContactSamples(samples.force, samples.tip)
-        m, d, s = self.model, self.data, self.params.sensors
+        d, s = self.data, self.params.sensors
         noise = self._noise.take(n_ticks, 0.0 if s.perfect else s.torque_noise)
         n_log = n_ticks if keep else 0
         if self._constants is None or self._constants_for is not self.params:
@@ -489,8 +489,7 @@ class Hand:
         args = (n_ticks, noise, self._plant, self._chains, self._constants, cmd, self._state, log, samples)
         if self._run_ticks is None:  # every argument keeps its type (C-contiguous float64/int64 arrays)
             self._run_ticks = _kernel.entry_point(args)
-        status, done = self._run_ticks(*args)
-        mujoco.mj_forward(m, d)
+        status, done = self._run_ticks(*args)  # ends with mj_forward: the data describe the final state
         if status != _kernel.STATUS_OK:
             self.unstable_reason = f"a velocity above {_kernel.VELOCITY_LIMIT:g} rad/s (m/s) or not finite"
         elif self._warning_count() != self._warnings:

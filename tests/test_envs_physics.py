@@ -423,7 +423,7 @@ def test_throughput_benchmark_writes_json_beside_its_table(tmp_path):
     from dlrhit_gym.bench.throughput import main
 
     out = tmp_path / "throughput.json"
-    main(["--seconds", "0.05", "--repeats", "1", "--no-envs", "--json", str(out)])
+    main(["--seconds", "0.05", "--repeats", "1", "--no-envs", "--no-vector", "--json", str(out)])
     data = json.loads(out.read_text())
     assert [r["fingers"] for r in data["ticks"]] == [1, 5]
     assert all(r["tick_us"] > 0 and r["mj_step_us"] > 0 for r in data["ticks"]) and data["mujoco"]
