@@ -253,7 +253,6 @@ def run_ticks(n_ticks, noise, plant, ch, const, cmd, st, log, samples):
     n = plant_motor_qpos.shape[0]
     nm = 3 * n
     theta_meas = np.empty(nm)
-    tau_drive = np.empty(nm)
     fric = np.empty(nm)
     u = np.empty(3)
     tm = np.empty(3)
@@ -286,14 +285,14 @@ def run_ticks(n_ticks, noise, plant, ch, const, cmd, st, log, samples):
                     lq += const_L[m, c] * plant_qpos[plant_link_qpos[f, c]]
                 st_tau_s[i] = plant_spring_stiffness[i] * (th - lq) + noise[t, i]
                 theta_meas[i] = quantize(th, const_encoder_resolution)
-                tau_drive[i] = st_tau_m_last[i] - st_tau_s[i]
         # --- observer (31)–(37) or finite differences
         if const_use_ekf:
             ekf_update(
                 st_ekf_x,
                 st_ekf_P,
                 theta_meas,
-                tau_drive,
+                st_tau_s,
+                st_tau_m_last,  # the command of the last tick: the input over [k−1, k]
                 const_b_motor,
                 const_dt,
                 const_q_proc,

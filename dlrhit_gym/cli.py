@@ -96,6 +96,14 @@ def _parser() -> tuple[argparse.ArgumentParser, dict[str, argparse.ArgumentParse
     ip.add_argument("--duration", type=float, default=4.0, help="excitation time per motor [s] (default: 4)")
     ip.add_argument("--seed", type=int, default=0, help="random seed of the sensors' noise (default: 0)")
     ip.add_argument("--json", action="store_true", help="print the result as one JSON object on the last line")
+    ip.add_argument(
+        "--out",
+        type=Path,
+        default=None,
+        metavar="FILE.json",
+        help="write the identified B, β, α per motor; Hand(friction_params=FILE) and the envs' "
+        "friction_params=FILE use them",
+    )
 
     tp = sub.add_parser(
         "train",
@@ -205,7 +213,7 @@ def _run(args: argparse.Namespace) -> int:
     elif args.command == "identify":
         from .experiments import identify_cli
 
-        identify_cli(args.fingers, duration=args.duration, seed=args.seed, as_json=args.json)
+        identify_cli(args.fingers, duration=args.duration, seed=args.seed, as_json=args.json, out=args.out)
     elif args.command == "train":
         from .training import format_training_summary, train, training_summary
 

@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .friction import FrictionParams, identify
+from .friction import FrictionParams, identify, save_friction_params
 from .hand import Hand, Trace
 from .kinematics import joint_compliance
 from .mjcf import MOTORS
@@ -46,10 +46,21 @@ def series_stiffness_force(hand: Hand, f: int, normal: np.ndarray, penetration: 
 
 
 def wall_contact(
-    seed: int = 0, stiffness: float = STIFFNESS, penetration: float = 0.004, friction_compensation: bool = True
+    seed: int = 0,
+    stiffness: float = STIFFNESS,
+    penetration: float = 0.004,
+    friction_compensation: bool = True,
+    friction_params=None,
 ) -> dict:
-    """Fig. 3: x_d moves toward the wall (met at Δx = 0.011 m), presses ``penetration`` beyond it, retracts."""
-    hand = Hand(scene="wall", fingers=("index",), seed=seed, friction_compensation=friction_compensation)
+    """Fig. 3: x_d moves toward the wall (met at Δx = 0.011 m), presses ``penetration`` beyond it, retracts.
+    ``friction_params``: the controller's motor model (:class:`~dlrhit_gym.Hand`), e.g. identified ones."""
+    hand = Hand(
+        scene="wall",
+        fingers=("index",),
+        seed=seed,
+        friction_compensation=friction_compensation,
+        friction_params=friction_params,
+    )
     n, x0 = hand.surface.normal, hand.target[0]
     gap = float(n @ (x0 - hand.surface.point))
     depth = gap + penetration
@@ -94,14 +105,21 @@ def push_and_release(
     force: float = PUSH_FORCE,
     hold: float = 0.5,
     settle: float = 1.5,
+    friction_params=None,
 ) -> dict:
     """Fig. 4: push the fingertip with ``force`` along ±x, ±y, ±z for ``hold`` s, release, wait ``settle`` s.
 
     Returns the static error |x − x_d| per axis at the true fingertip after each release (mean of the
-    last 0.1 s), its maximum over the six pushes, and the trace of the first push.
+    last 0.1 s), its maximum over the six pushes, and the trace of the first push.  ``friction_params``:
+    the controller's motor model (:class:`~dlrhit_gym.Hand`), e.g. identified ones.
     """
     hand = Hand(
-        scene="free", fingers=("index",), seed=seed, friction_compensation=friction_compensation, observer=observer
+        scene="free",
+        fingers=("index",),
+        seed=seed,
+        friction_compensation=friction_compensation,
+        observer=observer,
+        friction_params=friction_params,
     )
     hand.set_target(hand.target, stiffness=[[STIFFNESS] * 3])
     hand.run(0.2)
@@ -335,8 +353,9 @@ def run_identification(fingers=("index",), duration: float = 4.0, seed: int = 0)
     }
 
 
-def identify_cli(fingers, duration: float = 4.0, seed: int = 0, as_json: bool = False) -> dict:
-    """``dlrhit-gym identify``: print identified against true friction parameters per motor."""
+def identify_cli(fingers, duration: float = 4.0, seed: int = 0, as_json: bool = False, out=None) -> dict:
+    """``dlrhit-gym identify``: print identified against true friction parameters per motor; with ``out`` also
+    write the identified ones where ``Hand(friction_params=out)`` and the envs' ``friction_params`` read them."""
     res = run_identification(tuple(fingers), duration, seed)
     header = ("motor", "B id [kg·m²]", "B true", "β id [N·m·s/rad]", "β true", "α id [N·m]", "α true")
     rows = [
@@ -346,6 +365,12 @@ def identify_cli(fingers, duration: float = 4.0, seed: int = 0, as_json: bool = 
     print(markdown_table(header, rows, align="l" + "r" * (len(header) - 1)))
     err = res["max_relative_error"]
     print(f"max relative error: B {err['inertia']:.1%}, β {err['viscous']:.1%}, α {err['coulomb']:.1%}")
+    if out is not None:
+        motors = {name: FrictionParams(**p) for name, p in zip(res["motors"], res["identified"], strict=True)}
+        path = save_friction_params(
+            out, motors, duration_s=duration, seed=seed, true=dict(zip(res["motors"], res["true"], strict=True))
+        )
+        print(f"identified parameters in {path}")
     if as_json:
         print(json.dumps(res))
     return res
@@ -361,6 +386,9 @@ def reproduce(out: Path, seed: int = 0) -> dict:
     push_off = push_and_release(seed=seed, friction_compensation=False)
     push_fd = push_and_release(seed=seed, friction_compensation=True, observer="fd")
     ident = run_identification(seed=seed)
+    identified = [FrictionParams(**p) for p in ident["identified"]]
+    wall_id = wall_contact(seed=seed, friction_params=identified)
+    push_id = push_and_release(seed=seed, friction_compensation=True, friction_params=identified)
     obs = observer_comparison(seed=seed)
     files = _plots(out, wall, push, push_off, ident, obs)
     summary = {
@@ -376,6 +404,10 @@ def reproduce(out: Path, seed: int = 0) -> dict:
                 "commanded_force_n",
                 "peak_force_n",
             )
+        },
+        "identified_in_the_loop": {
+            "steady_force_n": wall_id["steady_force_n"],
+            "max_static_error_mm": push_id["max_static_error_mm"].tolist(),
         },
         "fig4_static_error_mm": {
             "friction_compensation_ekf": push["max_static_error_mm"].tolist(),
@@ -406,6 +438,12 @@ def reproduce(out: Path, seed: int = 0) -> dict:
             f"{wall['predicted_force_n']:.2f} N series model, {wall['commanded_force_n']:.2f} N = K·p",
         ),
         ("Fig. 4 static error x/y/z, EKF + comp.", fmt(*push["max_static_error_mm"]) + " mm", "< 0.2 mm (paper)"),
+        (
+            "the same, identified B, β, α",
+            fmt(*push_id["max_static_error_mm"]) + " mm",
+            "the row above (true parameters)",
+        ),
+        ("Fig. 3 steady force, identified B, β, α", f"{wall_id['steady_force_n']:.2f} N", "the true-parameter force"),
         ("Fig. 4 static error x/y/z, FD + comp.", fmt(*push_fd["max_static_error_mm"]) + " mm", "< 0.2 mm (paper)"),
         ("Fig. 4 static error x/y/z, no comp.", fmt(*push_off["max_static_error_mm"]) + " mm", "-"),
         ("identification max rel. error B/β/α", f"{e['inertia']:.1%} / {e['viscous']:.1%} / {e['coulomb']:.1%}", "-"),

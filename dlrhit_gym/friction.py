@@ -10,9 +10,11 @@ The scalar functions :func:`smoothed_sign`, :func:`smoothed_sign_slope` and :fun
 
 from __future__ import annotations
 
+import json
 import math
 import numbers
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
+from pathlib import Path
 
 import numba
 import numpy as np
@@ -22,6 +24,8 @@ __all__ = [
     "FrictionParams",
     "friction_torque",
     "identify",
+    "load_friction_params",
+    "save_friction_params",
     "smoothed_sign",
     "smoothed_sign_slope",
 ]
@@ -47,6 +51,29 @@ class FrictionParams:
     def __post_init__(self) -> None:
         for name in ("inertia", "viscous", "coulomb"):
             object.__setattr__(self, name, float(getattr(self, name)))
+
+
+def save_friction_params(path, motors: dict[str, FrictionParams], **meta) -> Path:
+    """Write identified parameters as JSON: ``{"motors": {"<finger>_<motor>": {inertia, viscous, coulomb}},
+    ...meta}`` (what ``dlrhit-gym identify --out`` writes and :func:`load_friction_params` reads)."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    data = {"motors": {name: asdict(fp) for name, fp in motors.items()}, **meta}
+    path.write_text(json.dumps(data, indent=2) + "\n")
+    return path
+
+
+def load_friction_params(path, names: list[str]) -> list[FrictionParams]:
+    """The parameters of the motors ``names`` (e.g. ``["index_middle", "index_a", "index_b"]``) from a file of
+    :func:`save_friction_params`; a ValueError names a motor the file lacks."""
+    try:
+        motors = json.loads(Path(path).read_text())["motors"]
+    except (OSError, ValueError, KeyError, TypeError) as e:
+        raise ValueError(f"friction_params: cannot read identified parameters from {path!s}: {e}") from None
+    missing = [n for n in names if n not in motors]
+    if missing:
+        raise ValueError(f"friction_params: {path!s} has no parameters for {missing} (it has {sorted(motors)})")
+    return [FrictionParams(**motors[n]) for n in names]
 
 
 # --- smoothed sign (36) and friction torque (28) ---

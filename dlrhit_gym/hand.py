@@ -15,6 +15,8 @@ motor positions with gravity compensation ḡ(θ) and double-diagonalization dam
 from __future__ import annotations
 
 import dataclasses
+import os
+import warnings
 from collections.abc import Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass
@@ -25,15 +27,16 @@ import numpy as np
 
 from . import _kernel, stability
 from .force_estimate import force_estimates
-from .friction import FrictionParams
+from .friction import FrictionParams, load_friction_params
 from .kinematics import L_INV, FingerChains, joint_compliance
-from .mjcf import SCENES, TIMESTEP
+from .mjcf import MOTORS, SCENES, TIMESTEP
 from .model import HandIndex, load_model, validate_fingers
 from .observer import ekf_initial_state
 from .params import COUPLING, DISTAL_MAP, FINGERS, HandParams
 from .sensors import TorqueNoise
 
 OBSERVERS = ("ekf", "fd")
+MAX_SPRING_SHARE = 0.8  # stiffness compensation: the largest share of the fingertip compliance left to the springs
 PHYSICS_HZ = round(1.0 / TIMESTEP)
 _BAD_WARNINGS = [int(getattr(mujoco.mjtWarning, f"mjWARN_BAD{x}")) for x in ("QACC", "QVEL", "QPOS")]
 
@@ -117,8 +120,13 @@ class Hand:
     control_hz : controller rate; must divide the 5 kHz physics rate.
     params : :class:`~dlrhit_gym.params.HandParams` (every physical number; override per instance).
     perfect_sensors : no encoder quantization and no torque noise.
-    friction_params : the friction model the controller believes in (3 motors per finger, model
-        order) — e.g. identified by :func:`dlrhit_gym.friction.identify`; default: the nominal values.
+    friction_params : the motor model the controller believes in — inertia B (torque loop (7)–(9), EKF,
+        damping design) and friction β, α (compensation without the EKF, the EKF's prior): a list of
+        :class:`~dlrhit_gym.friction.FrictionParams`, 3 per finger in model order, or the path of a file that
+        ``dlrhit-gym identify --out`` wrote; default: the nominal values of ``params.drive``.
+    stiffness_compensation : (beyond the paper) command the motor-side stiffness
+        K′ = (K_x⁻¹ − J C Jᵀ)⁻¹, C = (LᵀKL)⁻¹ the joint springs' compliance, so that the fingertip feels K_x
+        instead of K_x in series with the springs; see :meth:`set_target`.
     """
 
     def __init__(
@@ -131,7 +139,8 @@ class Hand:
         control_hz: float | None = None,
         params: HandParams | None = None,
         perfect_sensors: bool | None = None,
-        friction_params: list[FrictionParams] | None = None,
+        friction_params: list[FrictionParams] | str | os.PathLike | None = None,
+        stiffness_compensation: bool = False,
     ):
         if scene not in SCENES:
             raise ValueError(f"scene must be one of {SCENES}, got {scene!r}")
@@ -150,8 +159,10 @@ class Hand:
         self.scene = scene
         self.fingers = validate_fingers(fingers)
         self.params = params
+        self._sensor_model = params.sensors  # what the controller assumes (an env's randomisation leaves it)
         self.observer = observer
         self.friction_compensation = bool(friction_compensation)
+        self.stiffness_compensation = bool(stiffness_compensation)
         self.control_hz = control_hz
         self.n_sub = int(round(n_sub))
         self.dt = 1.0 / control_hz
@@ -165,13 +176,20 @@ class Hand:
         d = params.drive
         self._k_ctrl = np.tile(np.asarray(d.stiffness, float), n)
         self._compliance = np.array([joint_compliance(d.stiffness)] * n)
-        self._b_motor = np.tile(np.asarray(d.inertia, float), n)
         if friction_params is None:
             friction_params = [FrictionParams(d.inertia[m], d.viscous[m], d.coulomb[m]) for m in range(3)] * n
-        if len(friction_params) != 3 * n:
+        elif isinstance(friction_params, (str, os.PathLike)):
+            friction_params = load_friction_params(friction_params, [f"{f}_{m}" for f in self.fingers for m in MOTORS])
+        friction_params = list(friction_params)
+        if len(friction_params) != 3 * n or not all(isinstance(fp, FrictionParams) for fp in friction_params):
             raise ValueError(
-                f"friction_params must hold {3 * n} FrictionParams (3 per finger), got {len(friction_params)}"
+                f"friction_params must be {3 * n} FrictionParams (3 per finger) or the path of a file of "
+                f"`dlrhit-gym identify --out`, got {friction_params!r}"
             )
+        if not all(fp.inertia > 0 and np.isfinite([fp.viscous, fp.coulomb]).all() for fp in friction_params):
+            raise ValueError(f"friction_params need inertia > 0 and finite friction, got {friction_params!r}")
+        self.friction_params = tuple(friction_params)
+        self._b_motor = np.array([fp.inertia for fp in friction_params], float)
         self._fric_fixed = np.array([[fp.viscous, fp.coulomb] for fp in friction_params], float)
         self._surface_mocap = self.model.body("surface").mocapid[0] if scene != "free" else -1
         self._noise = TorqueNoise(np.random.default_rng(seed), 3 * len(self.fingers))
@@ -209,10 +227,10 @@ class Hand:
         mujoco.mj_forward(m, d)
         th = theta.ravel()
         fr = self._fric_fixed
-        self._ekf_x, self._ekf_P = ekf_initial_state(th, fr[:, 0], fr[:, 1])
+        self._tau_s = k_plant.ravel() * (th - (q3 @ COUPLING.T).ravel())  # the sensors read the plant's springs
+        self._ekf_x, self._ekf_P = ekf_initial_state(th, self._tau_s, fr[:, 0], fr[:, 1])
         self._theta_prev = th.copy()
         self._vel_est = np.zeros(3 * n)
-        self._tau_s = k_plant.ravel() * (th - (q3 @ COUPLING.T).ravel())  # the sensors read the plant's springs
         self._tau_m_last = self._tau_s.copy()
         self._qbar = np.array([self.chains.equilibrium(f, theta[f], self._k_ctrl[3 * f : 3 * f + 3]) for f in range(n)])
         self._gq = np.array([self.chains.holding_torque(f, DISTAL_MAP @ self._qbar[f]) for f in range(n)])
@@ -220,7 +238,8 @@ class Hand:
         c = self.params.controller
         self._xd_cmd = self._x_theta.copy()
         self._xd = self._x_theta.copy()
-        self._K_cmd = np.tile(np.eye(3) * c.stiffness, (n, 1, 1))
+        self._K_felt = np.tile(np.eye(3) * c.stiffness, (n, 1, 1))
+        self._K_cmd = self._motor_side_stiffness(self._K_felt)
         self._Kx = self._K_cmd.copy()
         self._xi_cmd = np.full((n, 3), c.damping_ratio)
         self._xi = self._xi_cmd.copy()
@@ -278,7 +297,13 @@ class Hand:
 
     @property
     def stiffness(self) -> np.ndarray:
-        """The commanded Cartesian stiffness K_x (n,3,3) [N/m]."""
+        """The commanded Cartesian stiffness K_x (n,3,3) [N/m] (what the fingertip should feel)."""
+        return self._K_felt.copy()
+
+    @property
+    def motor_side_stiffness(self) -> np.ndarray:
+        """The stiffness (n,3,3) [N/m] the impedance law (22) applies to x(θ): K_x, or with
+        ``stiffness_compensation`` the K′ of :meth:`set_target`."""
         return self._K_cmd.copy()
 
     @property
@@ -288,7 +313,13 @@ class Hand:
 
     def set_target(self, x_d, stiffness=None, damping_ratio=None) -> None:
         """Impedance mode: virtual equilibrium ``x_d`` (n,3) [m], ``stiffness`` (n,3) diagonal or (n,3,3)
-        SPD [N/m], ``damping_ratio`` scalar, (n,) or (n,3).  Changes pass the in-loop first-order filter."""
+        SPD [N/m], ``damping_ratio`` scalar, (n,) or (n,3).  Changes pass the in-loop first-order filter.
+
+        With ``stiffness_compensation`` every call (every command) recomputes the motor-side stiffness
+        K′ = (K_x⁻¹ − J C Jᵀ)⁻¹ at the posture q̄(θ) of that moment and holds it until the next call: a
+        constant SPD stiffness keeps the impedance law a conservative spring, so the loop stays passive
+        between commands (a K′ that followed the posture every tick would not derive from a potential).
+        """
         n = self.n
         xd = _as_float_array(x_d, "x_d", (n, 3))
         if stiffness is not None:
@@ -299,7 +330,7 @@ class Hand:
                 K = _as_float_array(k, "stiffness", (n, 3, 3))
             if not np.allclose(K, np.swapaxes(K, 1, 2)) or np.any(np.linalg.eigvalsh(K) <= 0):
                 raise ValueError("stiffness must be symmetric positive definite (diagonal entries > 0)")
-            self._K_cmd = K
+            self._K_felt = K
         if damping_ratio is not None:
             xi = np.asarray(damping_ratio, dtype=float)
             if xi.ndim == 1 and xi.shape == (n,):
@@ -308,10 +339,42 @@ class Hand:
             if np.any(xi <= 0):
                 raise ValueError(f"damping_ratio must be > 0, got {xi}")
             self._xi_cmd = xi
+        if self.stiffness_compensation or stiffness is not None:
+            self._K_cmd = self._motor_side_stiffness(self._K_felt)
         if stiffness is not None or damping_ratio is not None:
             stability.warn_if_unstable(self._K_cmd, self._xi_cmd, self.params.controller.inertia_scale, self.control_hz)
         self._xd_cmd = xd
         self._mode = _kernel.MODE_IMPEDANCE
+
+    def _motor_side_stiffness(self, K: np.ndarray) -> np.ndarray:
+        """K (n,3,3) itself, or with ``stiffness_compensation`` K′ = (K⁻¹ − S)⁻¹ with S = J C Jᵀ the
+        Cartesian compliance of the joint springs at the controller's posture q̄(θ) (J = ∂x/∂q).
+
+        K′ exists while ρ = λ_max(K^½ S K^½) < 1; K is scaled down to ρ = :data:`MAX_SPRING_SHARE` (K′ at most
+        1/(1 − ρ) = 5 × K) with a :class:`~dlrhit_gym.stability.StabilityWarning` beyond."""
+        if not self.stiffness_compensation:
+            return K.copy()
+        out = np.empty_like(K)
+        for f in range(self.n):
+            J = self.chains.tip_jacobian(f, DISTAL_MAP @ self._qbar[f]) @ DISTAL_MAP
+            S = J @ self._compliance[f] @ J.T
+            w, V = np.linalg.eigh(K[f])
+            root = (V * np.sqrt(w)) @ V.T
+            rho = float(np.linalg.eigvalsh(root @ S @ root).max())
+            Kf = K[f]
+            if rho > MAX_SPRING_SHARE:
+                Kf = K[f] * (MAX_SPRING_SHARE / rho)
+                limit = 1.0 / float(np.linalg.eigvalsh(S).max())
+                warnings.warn(
+                    f"{self.fingers[f]}: stiffness_compensation cannot make the fingertip feel this stiffness at this"
+                    f" posture (the joint springs alone give {limit:.0f} N/m along their softest direction);"
+                    f" scaled to {MAX_SPRING_SHARE / rho:.2f} of the command",
+                    stability.StabilityWarning,
+                    stacklevel=3,
+                )
+            Kp = np.linalg.inv(np.linalg.inv(Kf) - S)
+            out[f] = 0.5 * (Kp + Kp.T)
+        return out
 
     def set_motor_position_target(self, theta_d, kp, kd) -> None:
         """Joint-position mode: PD on motor positions (n,3) [rad] with gains [N·m/rad], [N·m·s/rad],
@@ -357,7 +420,7 @@ class Hand:
 
     def _kernel_constants(self) -> _kernel.Constants:
         """What the controller knows and how it is tuned (from ``params``)."""
-        s, o, c = self.params.sensors, self.params.observer, self.params.controller
+        s, o, c = self._sensor_model, self.params.observer, self.params.controller  # the nominal sensor model
         res = 0.0 if s.perfect else s.encoder_resolution
         r_meas = np.array([max(res * res / 12.0, 1e-14), max((0.0 if s.perfect else s.torque_noise) ** 2, 1e-10)])
         q_proc = np.array([0.0, o.velocity_process, o.torque_process, o.viscous_process, o.coulomb_process])

@@ -1,9 +1,11 @@
 """Velocity and friction observer: the paper's extended Kalman filter (31)–(37), and finite differences.
 
-Per motor the EKF state is ``(θ, θ̇, τ, b, c)``: motor position, velocity, net drive torque
-``τ = τ_m − τ_s``, viscous and Coulomb friction (33).  ``τ``, ``b`` and ``c`` are random walks; the
-encoder (θ) and the torque sensor together with the commanded motor torque (τ) are measured.
-The motor obeys ``B θ̈ = τ − b θ̇ − c s(θ̇)`` with the smoothed sign ``s`` of (36).  Prediction uses
+Per motor the EKF state is ``(θ, θ̇, τ, b, c)``: motor position, velocity, the joint torque ``τ`` (the
+transmission spring's, what the torque sensor measures), viscous and Coulomb friction (33).  ``τ``, ``b``
+and ``c`` are random walks; the encoder (θ) and the torque sensor (τ) are measured.  The known input of
+(31) over [k−1, k] is the motor torque τ_m(k−1) that the controller sent for that interval: the motor
+obeys ``B θ̈ = τ_m − τ − b θ̇ − c s(θ̇)`` with the smoothed sign ``s`` of (36).  (A state of the net drive
+torque τ_m − τ rebuilt from the previous command would lag the input by a tick and bias b̂.)  Prediction uses
 the exact discretisation (37) of the locally linear velocity dynamics with
 ``σ = b + c s'(θ̇)``; the covariance is propagated as ``P⁻ = F P⁺ Fᵀ + Q`` (the paper's (31) omits
 ``Fᵀ``).  Writing the correction into the state and restarting from a zero error state is the
@@ -39,14 +41,15 @@ def transition_coefficients(sigma: float, inertia: float, dt: float):
 
 
 @njit(cache=True, inline="always")  # inlined into the 5 kHz loop: a call would refcount every array argument
-def ekf_update(x, P, theta_meas, tau_meas, inertia, dt, q, r, band):
+def ekf_update(x, P, theta_meas, tau_meas, command, inertia, dt, q, r, band):
     """One predict + update of the EKF for every motor, in place.
 
-    ``x`` (m,5) and ``P`` (m,5,5) hold the estimates, ``theta_meas`` and ``tau_meas`` (m,) the new
-    measurements, ``inertia`` (m,) the motor inertia B, ``q`` (5,) the process noise intensities
-    (per second), ``r`` (2,) the variances of the θ and τ measurements, ``band`` the smoothed-sign
-    limit of (36).  The symmetric P is handled as its 15 upper entries in local variables (at this size
-    array traffic, not arithmetic, is the cost).
+    ``x`` (m,5) and ``P`` (m,5,5) hold the estimates, ``theta_meas`` (encoder) and ``tau_meas`` (torque
+    sensor) (m,) the new measurements, ``command`` (m,) the motor torque applied since the last update (the
+    input of (31)), ``inertia`` (m,) the motor inertia B, ``q`` (5,) the process noise intensities (per
+    second), ``r`` (2,) the variances of the θ and τ measurements, ``band`` the smoothed-sign limit of (36).
+    The symmetric P is handled as its 15 upper entries in local variables (at this size array traffic, not
+    arithmetic, is the cost).
     """
     for i in range(x.shape[0]):
         th, v, tau, b, c = x[i, 0], x[i, 1], x[i, 2], x[i, 3], x[i, 4]
@@ -55,13 +58,13 @@ def ekf_update(x, P, theta_meas, tau_meas, inertia, dt, q, r, band):
         sigma = b + c * ds
         a1, a2, a3 = transition_coefficients(sigma, inertia[i], dt)
         # friction, linearised about v: f(v') ≈ f(v) + σ (v' − v)  →  B v̇ = τ_eff − σ v'
-        tau_eff = tau - c * s + c * ds * v
+        tau_eff = command[i] - tau - c * s + c * ds * v
         x0 = th + a2 * v + a3 * tau_eff
         x1 = a1 * v + a2 / inertia[i] * tau_eff
         # F = ∂x⁺/∂x: (37) extended by the friction-parameter columns of (35); rows τ, b, c are identity
-        f01, f02, f03, f04 = a2, a3, -a3 * v, -a3 * s
+        f01, f02, f03, f04 = a2, -a3, -a3 * v, -a3 * s
         g = a2 / inertia[i]
-        f11, f12, f13, f14 = a1, g, -g * v, -g * s
+        f11, f12, f13, f14 = a1, -g, -g * v, -g * s
         p00, p01, p02, p03, p04 = P[i, 0, 0], P[i, 0, 1], P[i, 0, 2], P[i, 0, 3], P[i, 0, 4]
         p11, p12, p13, p14 = P[i, 1, 1], P[i, 1, 2], P[i, 1, 3], P[i, 1, 4]
         p22, p23, p24 = P[i, 2, 2], P[i, 2, 3], P[i, 2, 4]
@@ -138,11 +141,13 @@ def ekf_update(x, P, theta_meas, tau_meas, inertia, dt, q, r, band):
         P[i, 3, 4] = P[i, 4, 3] = q34
 
 
-def ekf_initial_state(theta: np.ndarray, viscous: np.ndarray, coulomb: np.ndarray):
-    """EKF state (m,5) at rest at ``theta`` with prior friction estimates, and its covariance (m,5,5)."""
+def ekf_initial_state(theta: np.ndarray, tau: np.ndarray, viscous: np.ndarray, coulomb: np.ndarray):
+    """EKF state (m,5) at rest at ``theta`` with joint torques ``tau`` and prior friction estimates, and its
+    covariance (m,5,5)."""
     m = theta.size
     x = np.zeros((m, N_STATE))
     x[:, 0] = theta
+    x[:, 2] = tau
     x[:, 3] = viscous
     x[:, 4] = coulomb
     P = np.zeros((m, N_STATE, N_STATE))

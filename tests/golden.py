@@ -18,6 +18,11 @@ import numpy as np
 GOLDEN = Path(__file__).resolve().parent / "golden"
 TICK_STRIDE = 5  # keep every 5th tick of a trace (1 kHz): any change in the loop shows up there too
 CROSS_VERSION_RTOL = 1e-6  # relative to each array's largest magnitude: the rounding of another build
+CHAOTIC = ("episodes/FingerPress_variable_absolute",)
+"""Recordings that another build cannot follow within rounding: random absolute targets slam the fingertip
+into the wall at every step, and each impact amplifies a build's 1e-11 differences (MuJoCo 4.0.1 against
+4.1.0) to 1e-3 within the 25 steps.  Across builds these are checked for shape and finiteness only; on the
+recording versions they are bit-identical like every other."""
 
 
 def _trace(trace) -> dict[str, np.ndarray]:

@@ -50,6 +50,39 @@ def test_identify_prints_identified_against_true(capsys):
     assert any("index_a" in line for line in lines[:-1])
 
 
+def test_identified_parameters_reach_the_controller(tmp_path, capsys):
+    """`identify --out FILE` → Hand(friction_params=FILE) and the envs' friction_params: the controller's B, β,
+    α are the identified ones, and with them the static error after a push stays within the paper's 0.2 mm."""
+    import gymnasium as gym
+    import numpy as np
+
+    import dlrhit_gym.envs  # noqa: F401
+    from dlrhit_gym import Hand
+
+    path = tmp_path / "friction.json"
+    main(["identify", "--duration", "3", "--out", str(path), "--json"])
+    res = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    stored = json.loads(path.read_text())["motors"]
+    assert list(stored) == res["motors"] and [stored[m] for m in res["motors"]] == res["identified"]
+    hand = Hand(fingers=("index",), seed=1, friction_params=path)
+    constants = hand._kernel_constants()
+    np.testing.assert_array_equal(constants.b_motor, [p["inertia"] for p in res["identified"]])
+    np.testing.assert_array_equal(constants.fric_fixed, [[p["viscous"], p["coulomb"]] for p in res["identified"]])
+    assert not np.array_equal(constants.b_motor, np.asarray(hand.params.drive.inertia))  # not the plant's own
+    hand.set_target(hand.target, stiffness=[[500.0] * 3])
+    x_d = hand.target[0]
+    worst = 0.0
+    for push in ([1.5, 0, 0], [0, -1.5, 0], [0, 0, 1.5]):
+        hand.apply_tip_force([push], 0.3)
+        hand.run(1.0)
+        worst = max(worst, float(np.abs(hand.tip_position()[0] - x_d).max()))
+    assert worst < 2e-4
+    env = gym.make("DLRHit/FingerReach-v0", friction_params=str(path)).unwrapped
+    assert [p.inertia for p in env.hand.friction_params] == [p["inertia"] for p in res["identified"]]
+    with pytest.raises(ValueError, match="friction_params"):
+        Hand(fingers=("thumb",), friction_params=path)  # the file has the index finger only
+
+
 def test_bad_subcommand_exits_with_usage():
     with pytest.raises(SystemExit):
         main(["fly"])

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from golden import CROSS_VERSION_RTOL, GOLDEN, SCENARIOS, versions
+from golden import CHAOTIC, CROSS_VERSION_RTOL, GOLDEN, SCENARIOS, versions
 
 
 @pytest.mark.parametrize("name", list(SCENARIOS))
@@ -26,6 +26,8 @@ def test_golden_trajectory_is_reproduced(name):
         assert got.shape == want.shape, key
         if same_versions:
             np.testing.assert_array_equal(got, want, err_msg=f"{name}/{key} (recorded with {meta})")
+        elif f"{name}/{key}".startswith(CHAOTIC):
+            assert np.all(np.isfinite(got)), f"{name}/{key}"
         else:
             scale = max(float(np.max(np.abs(want))) if want.size else 0.0, 1e-12)
             np.testing.assert_allclose(

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import warnings
 
 import numpy as np
 import pytest
@@ -264,6 +265,55 @@ def test_recorded_runs_replay_through_bare_mujoco_to_the_same_state():
     np.testing.assert_array_equal(bare.final_qpos(), hand.data.qpos)
     hand.run(0.01)  # outside the block nothing is kept
     assert len(records) == 2
+
+
+def _felt_stiffness(K_x: float, compensation: bool) -> tuple[float, float]:
+    """Felt stiffness F_n / (K_x (x_tip − x_d)·n) against the wall with 3 mm of x_d beyond it (frictionless
+    motors, perfect sensors: the spring path alone), and the series-spring prediction (K_x⁻¹ + J C Jᵀ)⁻¹ / K_x."""
+    p = HandParams()
+    p = dataclasses.replace(p, drive=dataclasses.replace(p.drive, coulomb=(0.0, 0.0, 0.0)))
+    hand = Hand(
+        scene="wall", fingers=("index",), seed=0, params=p, perfect_sensors=True, stiffness_compensation=compensation
+    )
+    n, x0 = hand.surface.normal, hand.target[0]
+    gap = float(n @ (x0 - hand.surface.point))
+    hand.set_target(x0[None], stiffness=[[K_x] * 3])
+    for s in np.linspace(0, 1, 50):
+        hand.set_target((x0 - n * (gap + 0.003) * s)[None])
+        hand.run(0.01)
+    hand.run(0.5)
+    felt = float(hand.tip_force()[0] @ n) / (K_x * float((hand.tip_position()[0] - hand.target[0]) @ n))
+    J = hand.chains.tip_jacobian(0, DISTAL_MAP @ L_INV @ hand.encoder_positions()[0]) @ DISTAL_MAP
+    S = J @ joint_compliance(p.drive.stiffness) @ J.T
+    return felt, float(n @ np.linalg.inv(np.eye(3) / K_x + S) @ n) / K_x
+
+
+@pytest.mark.parametrize("K_x", [300.0, 1000.0])
+def test_stiffness_compensation_removes_the_joint_springs_in_series(K_x):
+    """Without compensation the fingertip feels K_x in series with the joint springs; with it, K_x.  Both
+    runs share the contact point's offset from the pad site (a few %), so the compensated felt stiffness
+    divided by the uncompensated one's share of the series prediction is 1 (a 10 % error in J C Jᵀ moves it
+    by about 3 % at 1000 N/m)."""
+    plain, series = _felt_stiffness(K_x, False)
+    compensated, _ = _felt_stiffness(K_x, True)
+    assert series < 0.95  # the springs in series are there to compensate
+    assert 0.94 <= compensated <= 1.05
+    assert abs(compensated / (plain / series) - 1.0) < 0.015
+
+
+def test_stiffness_compensation_is_clamped_where_the_springs_cannot_follow():
+    from dlrhit_gym.stability import StabilityWarning
+
+    hand = Hand(scene="free", fingers=("index",), seed=0, stiffness_compensation=True)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        hand.set_target(hand.target, stiffness=[[20000.0] * 3])
+    assert any(w.category is StabilityWarning and "stiffness_compensation" in str(w.message) for w in caught)
+    assert np.allclose(hand.stiffness[0], 20000.0 * np.eye(3))  # the command as given
+    assert np.linalg.eigvalsh(hand.motor_side_stiffness[0]).max() <= 5.0 * 20000.0 * 1.0001
+    plain = Hand(scene="free", fingers=("index",), seed=0)
+    plain.set_target(plain.target, stiffness=[[500.0] * 3])
+    np.testing.assert_array_equal(plain.motor_side_stiffness, plain.stiffness)
 
 
 def test_larger_stiffness_presses_harder():

@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
-from dlrhit_gym import experiments
+from dlrhit_gym import Hand, experiments
 from dlrhit_gym.observer import ekf_initial_state, ekf_update, transition_coefficients
 
 
@@ -37,24 +39,36 @@ def test_ekf_velocity_beats_finite_differences_under_quantization(comparison):
     assert comparison["rmse_ekf"] < 0.5 * comparison["rmse_fd"]
 
 
-def test_ekf_friction_estimates_converge_from_wrong_priors(comparison):
-    """Started 50 % low, ĉ must reach the plant's Coulomb friction during 4 s of excitation."""
-    true_c = np.array(comparison["true_coulomb"])
-    final_c = np.array(comparison["final_coulomb"])
-    assert np.all(np.abs(final_c / true_c - 1) < 0.15)
-    # b̂ leaves its prior (0.5 β) and moves toward β; it is weakly excited next to α here
-    true_b = np.array(comparison["true_viscous"])
-    final_b = np.array(comparison["final_viscous"])
-    assert np.all(final_b > 0.7 * true_b) and np.all(final_b < 2.0 * true_b)
+def _friction_after_excitation(prior: float) -> tuple[np.ndarray, np.ndarray]:
+    """b̂/β and ĉ/α of every motor after 4 s of multi-sine excitation, the EKF started at ``prior`` × truth."""
+    probe = Hand(scene="free", fingers=("index",))
+    start = [
+        dataclasses.replace(p, viscous=prior * p.viscous, coulomb=prior * p.coulomb)
+        for p in experiments.true_friction(probe)
+    ]
+    hand, trace = experiments.excitation(seed=0, duration=4.0, friction_params=start)
+    truth = experiments.true_friction(hand)
+    b = trace.viscous_estimate[-1, 0] / [p.viscous for p in truth]
+    c = trace.coulomb_estimate[-1, 0] / [p.coulomb for p in truth]
+    return b, c
+
+
+@pytest.mark.parametrize("prior", [1.0, 0.5])
+def test_ekf_friction_estimates_are_unbiased(prior):
+    """Started at the truth or 50 % low: after 4 s of excitation b̂ within 30 % of β and ĉ within 15 % of α
+    (with the command two ticks old as its input, b̂ ran 54–77 % high)."""
+    b, c = _friction_after_excitation(prior)
+    assert np.all(np.abs(b - 1) < 0.30), b
+    assert np.all(np.abs(c - 1) < 0.15), c
 
 
 def test_friction_states_are_held_in_stiction():
     """At rest with an unbalanced torque (stiction) the Coulomb term is indeterminate: b̂, ĉ stay put."""
-    x, P = ekf_initial_state(np.zeros(2), np.full(2, 3e-3), np.full(2, 0.04))
+    x, P = ekf_initial_state(np.zeros(2), np.zeros(2), np.full(2, 3e-3), np.full(2, 0.04))
     q = np.array([0.0, 0.03, 3.0, 1e-7, 1e-4])
     r = np.array([1e-12, 4e-6])
-    for _ in range(2000):
-        ekf_update(x, P, np.zeros(2), np.full(2, 0.03), np.full(2, 4e-3), 2e-4, q, r, 0.05)
+    for _ in range(2000):  # 0.03 N·m of motor torque against 0.04 N·m of Coulomb friction, no spring torque
+        ekf_update(x, P, np.zeros(2), np.zeros(2), np.full(2, 0.03), np.full(2, 4e-3), 2e-4, q, r, 0.05)
     np.testing.assert_allclose(x[:, 3:], [[3e-3, 0.04]] * 2)
     assert np.abs(x[:, 1]).max() < 0.05  # the observer agrees that it is not moving
     assert np.all(np.linalg.eigvalsh(P) > -1e-15)  # the covariance stays positive semi-definite

@@ -114,6 +114,10 @@ class DLRHitEnv(gym.Env):
     control_hz : controller rate (default ``params.controller.control_hz``, 5000 Hz, the paper's 200 µs
         cycle); must divide 5000.
     friction_compensation, observer : passed to :class:`~dlrhit_gym.Hand` ("ekf" | "fd").
+    stiffness_compensation : (beyond the paper) the fingertip feels the commanded K_x instead of K_x in series
+        with the joint springs (:class:`~dlrhit_gym.Hand`); default False.
+    friction_params : the controller's motor model B, β, α (:class:`~dlrhit_gym.Hand`), e.g. the file
+        ``dlrhit-gym identify --out FILE.json`` wrote; default: the nominal values.
     sensor_noise : True (nominal), False (perfect sensors: no quantization, no noise) or a factor on the
         torque-sensor noise.
     randomize : domain randomisation per episode (see :data:`RANDOMIZATION`).
@@ -159,6 +163,8 @@ class DLRHitEnv(gym.Env):
         control_hz: float | None = None,
         friction_compensation: bool = True,
         observer: str = "ekf",
+        stiffness_compensation: bool = False,
+        friction_params=None,
         sensor_noise: bool | float = True,
         randomize: bool = False,
         privileged: bool = False,
@@ -249,6 +255,8 @@ class DLRHitEnv(gym.Env):
             observer=observer,
             control_hz=control_hz,
             params=params,
+            stiffness_compensation=bool(stiffness_compensation),
+            friction_params=friction_params,
         )
         self.fingers = self.hand.fingers
         self.n = self.hand.n

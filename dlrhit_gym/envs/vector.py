@@ -27,8 +27,8 @@ from gymnasium.vector.utils import batch_space, concatenate, create_empty_array
 class ThreadPool:
     """A fixed pool that maps a function over sub-environments (index, env) and returns the results.
 
-    ``threads`` threads share the envs in contiguous groups; the calling thread works on the first group
-    itself (one hand-off fewer per step than waiting for a worker)."""
+    ``threads`` threads share the envs (every ``threads``-th env to the same thread); the calling thread works
+    on the first share itself (one hand-off fewer per step than waiting for a worker)."""
 
     def __init__(self, envs: list[gym.Env], threads: int | None = None):
         if threads is not None and int(threads) < 1:
@@ -149,8 +149,9 @@ class DLRHitVectorEnv(gym.vector.VectorEnv):
         return self.call(name)
 
     def close_extras(self, **kwargs) -> None:
-        self._pool.close()
-        for env in self.envs:
+        if hasattr(self, "_pool"):  # not when the constructor failed (Gymnasium closes in __del__ too)
+            self._pool.close()
+        for env in getattr(self, "envs", []):
             env.close()
 
 
