@@ -12,6 +12,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import time
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -21,6 +22,7 @@ from .hand import Hand, Trace
 from .kinematics import joint_compliance
 from .mjcf import MOTORS
 from .params import DISTAL_MAP
+from .stability import StabilityWarning
 
 PUSH_FORCE = 1.5  # N, Fig. 4 disturbance
 STIFFNESS = 500.0  # N/m, Cartesian stiffness of the experiments (the paper's range 100–1000)
@@ -147,6 +149,31 @@ def push_and_release(
     }
 
 
+FELT_STIFFNESS = (50.0, 100.0, 200.0, 300.0, 500.0, 1000.0, 1500.0, 2000.0)
+"""K_x [N/m] of the felt-stiffness sweep (the action space's range)."""
+
+
+def felt_stiffness(stiffnesses=FELT_STIFFNESS, seed: int = 0, penetration: float = 0.003) -> dict:
+    """Against the wall with x_d ``penetration`` beyond it: the stiffness the fingertip feels,
+    F_n / ((x_tip − x_d)·n), over the commanded K_x, without and with ``stiffness_compensation``."""
+    out = {"stiffness": list(stiffnesses), "plain": [], "compensated": []}
+    for K in stiffnesses:
+        for key, compensation in (("plain", False), ("compensated", True)):
+            with warnings.catch_warnings():  # the sweep crosses the benchmarked region on purpose
+                warnings.simplefilter("ignore", StabilityWarning)
+                hand = Hand(scene="wall", fingers=("index",), seed=seed, stiffness_compensation=compensation)
+                n, x0 = hand.surface.normal, hand.target[0]
+                gap = float(n @ (x0 - hand.surface.point))
+                hand.set_target(x0[None], stiffness=[[K] * 3])
+                for s in np.linspace(0, 1, 50):
+                    hand.set_target((x0 - n * (gap + penetration) * s)[None])
+                    hand.run(0.01)
+            hand.run(0.5)
+            depth = float((hand.tip_position()[0] - hand.target[0]) @ n)
+            out[key].append(float(hand.tip_force()[0] @ n) / (K * depth))
+    return out
+
+
 def excitation(
     seed: int = 0,
     duration: float = 4.0,
@@ -248,7 +275,7 @@ def markdown_table(header: tuple[str, ...], rows: list[tuple[str, ...]], align: 
     return "\n".join([line(header), rule, *(line(r) for r in rows)])
 
 
-def _plots(out: Path, wall: dict, push: dict, push_off: dict, ident: dict, obs: dict) -> list[str]:
+def _plots(out: Path, wall: dict, push: dict, push_off: dict, ident: dict, obs: dict, felt: dict) -> list[str]:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -332,6 +359,19 @@ def _plots(out: Path, wall: dict, push: dict, push_off: dict, ident: dict, obs: 
     files.append("observer.png")
     fig.savefig(out / files[-1], dpi=120)
     plt.close(fig)
+
+    fig, ax = plt.subplots(figsize=(6, 4))
+    ax.semilogx(felt["stiffness"], felt["plain"], "o-", label="the paper's law (springs in series)")
+    ax.semilogx(felt["stiffness"], felt["compensated"], "s-", label="stiffness_compensation=True")
+    ax.axhline(1.0, color="k", ls="--", lw=0.8)
+    ax.set_xlabel("commanded K_x [N/m]")
+    ax.set_ylabel("felt / commanded stiffness")
+    ax.set_title("Felt stiffness against the wall, x_d 3 mm beyond it")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    files.append("felt_stiffness.png")
+    fig.savefig(out / files[-1], dpi=120)
+    plt.close(fig)
     return files
 
 
@@ -390,7 +430,8 @@ def reproduce(out: Path, seed: int = 0) -> dict:
     wall_id = wall_contact(seed=seed, friction_params=identified)
     push_id = push_and_release(seed=seed, friction_compensation=True, friction_params=identified)
     obs = observer_comparison(seed=seed)
-    files = _plots(out, wall, push, push_off, ident, obs)
+    felt = felt_stiffness(seed=seed)
+    files = _plots(out, wall, push, push_off, ident, obs, felt)
     summary = {
         "fig3_wall": {
             k: wall[k]
@@ -405,6 +446,7 @@ def reproduce(out: Path, seed: int = 0) -> dict:
                 "peak_force_n",
             )
         },
+        "felt_stiffness": felt,
         "identified_in_the_loop": {
             "steady_force_n": wall_id["steady_force_n"],
             "max_static_error_mm": push_id["max_static_error_mm"].tolist(),
@@ -448,6 +490,13 @@ def reproduce(out: Path, seed: int = 0) -> dict:
         ("Fig. 4 static error x/y/z, no comp.", fmt(*push_off["max_static_error_mm"]) + " mm", "-"),
         ("identification max rel. error B/β/α", f"{e['inertia']:.1%} / {e['viscous']:.1%} / {e['coulomb']:.1%}", "-"),
         ("velocity RMSE EKF / FD", f"{obs['rmse_ekf']:.4f} / {obs['rmse_fd']:.4f} rad/s", "EKF well below FD"),
+        (
+            "felt/commanded K at 300, 1000 N/m",
+            "{:.2f}, {:.2f}; compensated {:.2f}, {:.2f}".format(
+                *(felt[k][felt["stiffness"].index(K)] for k in ("plain", "compensated") for K in (300.0, 1000.0))
+            ),
+            "1 (compensated)",
+        ),
     ]
     print(_table(rows))
     print(f"figures and summary.json in {out.resolve()} ({summary['wall_time_s']:.0f} s)")

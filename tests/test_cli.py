@@ -37,6 +37,12 @@ def test_reproduce_meets_the_papers_results(reproduced):
         s["fig4_static_error_mm"]["friction_compensation_ekf"]
     )
     assert s["observer"]["rmse_ekf"] < 0.5 * s["observer"]["rmse_fd"]
+    # the identified motor model in the loop keeps the paper's static error
+    assert max(s["identified_in_the_loop"]["max_static_error_mm"]) < 0.2
+    # the springs in series soften the felt stiffness more the stiffer the command; compensation takes that out
+    felt = s["felt_stiffness"]
+    stiff = felt["stiffness"].index(2000.0)
+    assert felt["plain"][stiff] < 0.75 < 0.9 < felt["compensated"][stiff] <= 1.05
 
 
 def test_identify_prints_identified_against_true(capsys):

@@ -2,11 +2,14 @@
 
 from __future__ import annotations
 
+import dataclasses
+
+import mujoco
 import numpy as np
 import pytest
 import scipy.linalg
 
-from dlrhit_gym import Hand
+from dlrhit_gym import Hand, HandParams
 from dlrhit_gym.impedance import cartesian_inertia, double_diagonalization, symmetric_eig3, torque_loop
 from dlrhit_gym.kinematics import L_INV
 from dlrhit_gym.params import COUPLING, DISTAL_MAP
@@ -107,11 +110,25 @@ def test_torque_loop_shapes_the_motor_inertia():
 
 
 def test_motor_side_jacobian_in_the_law():
-    """u = −J_x(θ)ᵀ F + ḡ: a Cartesian force maps to motor torques by the transpose of ∂x/∂θ."""
-    hand = Hand(fingers=("index",))
-    q4 = hand.joint_positions()[0]
-    J_theta = hand.chains.tip_jacobian(0, q4) @ DISTAL_MAP @ L_INV
-    F = np.array([0.3, -0.2, 0.5])
-    dtheta = np.array([1e-3, -2e-3, 5e-4])
-    # virtual work: Fᵀ δx = (J_θᵀ F)ᵀ δθ
-    assert F @ (J_theta @ dtheta) == pytest.approx((J_theta.T @ F) @ dtheta)
+    """(22) in the compiled loop: moving x_d by δ along axis k changes the first tick's motor torque by
+    (B/B_θ) J_θᵀ K_x δ e_k (the torque loop (7)–(9) scales u by B/B_θ), with J_θ = J S L⁻¹ from MuJoCo's own
+    site Jacobian at the rest posture (where q̄(θ) = q)."""
+    p = HandParams()
+    p = dataclasses.replace(p, controller=dataclasses.replace(p.controller, target_time_constant=0.0))
+    K_x, delta = 800.0, 1e-4
+
+    def first_tick(offset):
+        hand = Hand(fingers=("index",), seed=0, params=p, perfect_sensors=True, friction_compensation=False)
+        hand.set_target(hand.target + offset, stiffness=[[K_x] * 3])
+        return hand, hand.run(hand.dt, record=True).motor_torque[0, 0]
+
+    hand, base = first_tick(np.zeros((1, 3)))
+    jac = np.zeros((3, hand.model.nv))
+    mujoco.mj_jacSite(hand.model, hand.data, jac, None, hand.index.tip_site[0])
+    J_theta = jac[:, hand.index.link_dof[0]] @ DISTAL_MAP @ L_INV
+    ratio = 1.0 / p.controller.inertia_scale  # B / B_θ
+    for k in range(3):
+        e = np.zeros((1, 3))
+        e[0, k] = delta
+        moved = first_tick(e)[1]
+        np.testing.assert_allclose((moved - base) / delta, ratio * K_x * J_theta.T[:, k], rtol=1e-5)

@@ -74,13 +74,18 @@ def test_motor_side_jacobian_against_finite_differences(plant):
 
 def test_gravity_equilibrium_satisfies_the_statics(plant):
     """q̄(θ) solves Lᵀ K (θ − L q̄) = Sᵀ g(S q̄) (26)."""
-    _, _, _, ch = plant
+    m, d, ix, ch = plant
     k = np.asarray(HandParams().drive.stiffness)
     theta = COUPLING @ np.array([-0.1, 0.9, 0.6])
     qbar = ch.equilibrium(2, theta, k)
     lhs = COUPLING.T @ (k * (theta - COUPLING @ qbar))
-    rhs = DISTAL_MAP.T @ ch.holding_torque(2, DISTAL_MAP @ qbar)
-    np.testing.assert_allclose(lhs, rhs, atol=1e-12)
+    d.qpos[:] = 0
+    d.qvel[:] = 0
+    d.qpos[ix.link_qpos[2]] = DISTAL_MAP @ qbar
+    mujoco.mj_forward(m, d)  # MuJoCo's gravity torque at S q̄ (the referee, not the controller's g)
+    rhs = DISTAL_MAP.T @ d.qfrc_bias[ix.link_dof[2]]
+    assert np.abs(rhs).max() > 1e-3
+    np.testing.assert_allclose(lhs, rhs, rtol=1e-9, atol=1e-12)
     # the deflection is K⁻¹-small and non-zero: gravity really sags the links
     dq = L_INV @ theta - qbar
     assert 0 < np.abs(dq).max() < np.abs(joint_compliance(k)).max() * np.abs(rhs).max() * 3
