@@ -429,11 +429,13 @@ def run_ticks(n_ticks, noise, plant, ch, const, cmd, st, log, samples):
     return STATUS_OK, n_ticks
 
 
-def entry_point(args: tuple):
-    """The compiled :func:`run_ticks` for the numba types of ``args`` (compiled or loaded from the cache if
-    needed), to be called without numba's per-call type dispatch (about 12 µs of Python per call).  Later
-    calls must pass arguments of the same types: C-contiguous arrays of the same dtypes and dimensions."""
-    sig = tuple(run_ticks.typeof_pyval(a) for a in args)
-    if sig not in run_ticks.overloads:
-        run_ticks.compile(sig)
-    return run_ticks.overloads[sig].entry_point
+def entry_point(args: tuple, function=None):
+    """The compiled ``function`` (default :func:`run_ticks`) for the numba types of ``args`` (compiled or loaded
+    from the cache if needed), to be called without numba's per-call type dispatch (about 12 µs of Python per
+    call for the kernel's named tuples).  Later calls must pass arguments of the same types: C-contiguous
+    arrays of the same dtypes and dimensions."""
+    function = run_ticks if function is None else function
+    sig = tuple(function.typeof_pyval(a) for a in args)
+    if sig not in function.overloads:
+        function.compile(sig)
+    return function.overloads[sig].entry_point

@@ -19,7 +19,7 @@ import numpy as np
 
 from .friction import FrictionParams, identify, save_friction_params
 from .hand import Hand, Trace
-from .kinematics import joint_compliance
+from .kinematics import L_INV, joint_compliance
 from .mjcf import MOTORS
 from .params import DISTAL_MAP
 from .stability import StabilityWarning
@@ -153,15 +153,25 @@ FELT_STIFFNESS = (50.0, 100.0, 200.0, 300.0, 500.0, 1000.0, 1500.0, 2000.0)
 """K_x [N/m] of the felt-stiffness sweep (the action space's range)."""
 
 
-def felt_stiffness(stiffnesses=FELT_STIFFNESS, seed: int = 0, penetration: float = 0.003) -> dict:
+def felt_stiffness(
+    stiffnesses=FELT_STIFFNESS, seed: int = 0, penetration: float = 0.003, params=None, perfect_sensors=None
+) -> dict:
     """Against the wall with x_d ``penetration`` beyond it: the stiffness the fingertip feels,
-    F_n / ((x_tip − x_d)·n), over the commanded K_x, without and with ``stiffness_compensation``."""
-    out = {"stiffness": list(stiffnesses), "plain": [], "compensated": []}
+    F_n / ((x_tip − x_d)·n), over the commanded K_x, without ("plain") and with ``stiffness_compensation``,
+    and the series-spring model of the plain one, n·(K_x⁻¹ + J C Jᵀ)⁻¹·n / K_x at the final posture."""
+    out = {"stiffness": list(stiffnesses), "plain": [], "compensated": [], "series": []}
     for K in stiffnesses:
         for key, compensation in (("plain", False), ("compensated", True)):
             with warnings.catch_warnings():  # the sweep crosses the benchmarked region on purpose
                 warnings.simplefilter("ignore", StabilityWarning)
-                hand = Hand(scene="wall", fingers=("index",), seed=seed, stiffness_compensation=compensation)
+                hand = Hand(
+                    scene="wall",
+                    fingers=("index",),
+                    seed=seed,
+                    params=params,
+                    perfect_sensors=perfect_sensors,
+                    stiffness_compensation=compensation,
+                )
                 n, x0 = hand.surface.normal, hand.target[0]
                 gap = float(n @ (x0 - hand.surface.point))
                 hand.set_target(x0[None], stiffness=[[K] * 3])
@@ -171,6 +181,9 @@ def felt_stiffness(stiffnesses=FELT_STIFFNESS, seed: int = 0, penetration: float
             hand.run(0.5)
             depth = float((hand.tip_position()[0] - hand.target[0]) @ n)
             out[key].append(float(hand.tip_force()[0] @ n) / (K * depth))
+        J = hand.chains.tip_jacobian(0, DISTAL_MAP @ L_INV @ hand.encoder_positions()[0]) @ DISTAL_MAP
+        S = J @ joint_compliance(hand.params.drive.stiffness) @ J.T
+        out["series"].append(float(n @ np.linalg.inv(np.eye(3) / K + S) @ n) / K)
     return out
 
 

@@ -195,7 +195,10 @@ class Hand:
         self._noise = TorqueNoise(np.random.default_rng(seed), 3 * len(self.fingers))
         self._seed = seed
         self._records: list[RunRecord] | None = None
-        self._run_ticks = None  # the compiled kernel for this hand's argument types
+        self._run_ticks = self._force_estimates = None  # the compiled functions for this hand's argument types
+        n_motors = 3 * len(self.fingers)
+        self._no_log = _kernel.Log(0, np.zeros((0, n_motors, len(_kernel.MOTOR_LOG))), np.zeros((0, 1, 3, 3)))
+        self._no_samples = _kernel.Samples(0, np.zeros((0, 1, 3)), np.zeros((0, 1, 3)))
         self.surface: Surface | None = None
         self.reset(seed)
 
@@ -522,8 +525,10 @@ class Hand:
             mujoco.mj_copyData(start, self.model, self.data)
         keep = record or start is not None
         n_ticks = self._ticks(duration)
-        n_samples = n_ticks // sample_every if sample_every > 0 else 0
-        samples = _kernel.Samples(sample_every, np.zeros((n_samples, self.n, 3)), np.zeros((n_samples, self.n, 3)))
+        samples = self._no_samples
+        if sample_every > 0:
+            n_samples = n_ticks // sample_every
+            samples = _kernel.Samples(sample_every, np.zeros((n_samples, self.n, 3)), np.zeros((n_samples, self.n, 3)))
         if n_ticks == 0:
             return None, ContactSamples(samples.force, samples.tip)
         d, s = self.data, self.params.sensors
@@ -543,11 +548,13 @@ class Hand:
             self._ext_force,
             self._ext_on,
         )
-        log = _kernel.Log(
-            1 if keep else 0,
-            np.zeros((n_log, 3 * self.n, len(_kernel.MOTOR_LOG))),
-            np.zeros((n_log, self.n, len(_kernel.FINGER_LOG), 3)),
-        )
+        log = self._no_log
+        if keep:
+            log = _kernel.Log(
+                1,
+                np.zeros((n_log, 3 * self.n, len(_kernel.MOTOR_LOG))),
+                np.zeros((n_log, self.n, len(_kernel.FINGER_LOG), 3)),
+            )
         t0 = d.time
         args = (n_ticks, noise, self._plant, self._chains, self._constants, cmd, self._state, log, samples)
         if self._run_ticks is None:  # every argument keeps its type (C-contiguous float64/int64 arrays)
@@ -643,6 +650,8 @@ class Hand:
         g, n = self.params.geometry, self.n
         nrm = np.zeros((n, 3)) if normals is None else _as_float_array(normals, "normals", (n, 3))
         theta, tau_s = self._theta_prev.reshape(n, 3), self._tau_s.reshape(n, 3)
-        return force_estimates(
-            theta, tau_s, nrm, g.distal_length, g.tip_radius, self._chains, self._compliance, L_INV, np.empty((n, 3))
-        )
+        args = (theta, tau_s, nrm, g.distal_length, g.tip_radius, self._chains, self._compliance, L_INV)
+        args += (np.empty((n, 3)),)
+        if self._force_estimates is None:  # called every env step: skip numba's type dispatch as for the kernel
+            self._force_estimates = _kernel.entry_point(args, force_estimates)
+        return self._force_estimates(*args)

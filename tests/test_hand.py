@@ -10,7 +10,7 @@ import pytest
 
 from dlrhit_gym import Hand, HandParams
 from dlrhit_gym.contacts import contact_forces
-from dlrhit_gym.experiments import series_stiffness_force
+from dlrhit_gym.experiments import felt_stiffness, series_stiffness_force
 from dlrhit_gym.hand import SimulationUnstable
 from dlrhit_gym.kinematics import L_INV, joint_compliance
 from dlrhit_gym.params import COUPLING, DISTAL_MAP
@@ -267,25 +267,12 @@ def test_recorded_runs_replay_through_bare_mujoco_to_the_same_state():
     assert len(records) == 2
 
 
-def _felt_stiffness(K_x: float, compensation: bool) -> tuple[float, float]:
-    """Felt stiffness F_n / (K_x (x_tip − x_d)·n) against the wall with 3 mm of x_d beyond it (frictionless
-    motors, perfect sensors: the spring path alone), and the series-spring prediction (K_x⁻¹ + J C Jᵀ)⁻¹ / K_x."""
+def _felt_stiffness(K_x: float) -> dict:
+    """Felt stiffness against the wall with 3 mm of x_d beyond it with frictionless motors and perfect sensors
+    (the spring path alone), with and without compensation, and the series-spring model (experiments.py)."""
     p = HandParams()
     p = dataclasses.replace(p, drive=dataclasses.replace(p.drive, coulomb=(0.0, 0.0, 0.0)))
-    hand = Hand(
-        scene="wall", fingers=("index",), seed=0, params=p, perfect_sensors=True, stiffness_compensation=compensation
-    )
-    n, x0 = hand.surface.normal, hand.target[0]
-    gap = float(n @ (x0 - hand.surface.point))
-    hand.set_target(x0[None], stiffness=[[K_x] * 3])
-    for s in np.linspace(0, 1, 50):
-        hand.set_target((x0 - n * (gap + 0.003) * s)[None])
-        hand.run(0.01)
-    hand.run(0.5)
-    felt = float(hand.tip_force()[0] @ n) / (K_x * float((hand.tip_position()[0] - hand.target[0]) @ n))
-    J = hand.chains.tip_jacobian(0, DISTAL_MAP @ L_INV @ hand.encoder_positions()[0]) @ DISTAL_MAP
-    S = J @ joint_compliance(p.drive.stiffness) @ J.T
-    return felt, float(n @ np.linalg.inv(np.eye(3) / K_x + S) @ n) / K_x
+    return {k: v[0] for k, v in felt_stiffness([K_x], params=p, perfect_sensors=True).items()}
 
 
 @pytest.mark.parametrize("K_x", [300.0, 1000.0])
@@ -294,8 +281,8 @@ def test_stiffness_compensation_removes_the_joint_springs_in_series(K_x):
     runs share the contact point's offset from the pad site (a few %), so the compensated felt stiffness
     divided by the uncompensated one's share of the series prediction is 1 (a 10 % error in J C Jᵀ moves it
     by about 3 % at 1000 N/m)."""
-    plain, series = _felt_stiffness(K_x, False)
-    compensated, _ = _felt_stiffness(K_x, True)
+    felt = _felt_stiffness(K_x)
+    plain, series, compensated = felt["plain"], felt["series"], felt["compensated"]
     assert series < 0.95  # the springs in series are there to compensate
     assert 0.94 <= compensated <= 1.05
     assert abs(compensated / (plain / series) - 1.0) < 0.015
