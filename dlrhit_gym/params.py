@@ -149,7 +149,7 @@ class ObserverParams:
     """
 
     velocity_process: float = 0.03  # (rad/s)²/s, model error on θ̇
-    torque_process: float = 3.0  # (N·m)²/s, random walk of the drive torque τ = τ_m − τ_s
+    torque_process: float = 3.0  # (N·m)²/s, random walk of the joint torque τ (what the torque sensor measures)
     viscous_process: float = 1e-7  # (N·m·s/rad)²/s, random walk of b
     coulomb_process: float = 1e-4  # (N·m)²/s, random walk of c
     sign_band: float = 0.05  # rad/s, "limit" of the smoothed sign (36)
