@@ -18,7 +18,14 @@ from numba import njit, types
 
 from .friction import friction_torque
 from .impedance import cartesian_inertia, double_diagonalization, impedance_torque, torque_loop
-from .kinematics import finger_fk, gravity_equilibrium_step, link_gravity, link_inertia, point_jacobian
+from .kinematics import (
+    finger_fk,
+    fold_distal,
+    gravity_equilibrium_step,
+    link_gravity,
+    link_inertia,
+    point_jacobian,
+)
 from .linalg3 import matmul, matTvec
 from .observer import ekf_update, finite_difference
 from .sensors import quantize
@@ -86,6 +93,7 @@ class Constants(NamedTuple):
     compliance: np.ndarray  # (n,3,3) (LᵀKL)⁻¹ of the controller's springs
     b_motor: np.ndarray  # (3n,) B
     b_scaled: np.ndarray  # (3n,) B_θ of the torque loop (7)–(9)
+    motor_inertia: np.ndarray  # (n,3,3) Lᵀ B_θ L: the scaled motor inertia in joint coordinates (part of M̄)
     singularity_damping: float  # ε̄ of Λ = (J M̄⁻¹ Jᵀ + ε̄ I)⁻¹
     encoder_resolution: float  # rad per count (0: no quantization)
     use_ekf: bool
@@ -203,6 +211,7 @@ def run_ticks(n_ticks, noise, plant, ch, const, cmd, st, log, samples):
     const_fric_fixed = const.fric_fixed
     const_friction_on = const.friction_on
     const_max_step = const.max_step
+    const_motor_inertia = const.motor_inertia
     const_q_proc = const.q_proc
     const_r_meas = const.r_meas
     const_sign_band = const.sign_band
@@ -337,7 +346,7 @@ def run_ticks(n_ticks, noise, plant, ch, const, cmd, st, log, samples):
             else:
                 # q̄(θ): one warm-started fixed-point step per tick, then kinematics and statics there
                 gravity_equilibrium_step(theta_meas, st_gq, const_compliance, const_L_inv, st_qbar, f)
-                q4[0], q4[1], q4[2], q4[3] = st_qbar[f, 0], st_qbar[f, 1], st_qbar[f, 2], st_qbar[f, 2]  # S q̄
+                fold_distal(st_qbar, f, q4)
                 finger_fk(q4, ch, f, R, P, A, C, x)
                 link_gravity(ch_mass, ch_gravity, f, A, P, C, Jc, st_gq)
                 g3[0], g3[1], g3[2] = st_gq[f, 0], st_gq[f, 1], st_gq[f, 2] + st_gq[f, 3]
@@ -354,10 +363,7 @@ def run_ticks(n_ticks, noise, plant, ch, const, cmd, st, log, samples):
                         # M̄ = Sᵀ M S + Lᵀ B_θ L: link inertia plus the scaled motor inertia, joint coordinates
                         for a in range(3):
                             for bb in range(3):
-                                acc = 0.0
-                                for k in range(3):
-                                    acc += const_L[k, a] * const_b_scaled[3 * f + k] * const_L[k, bb]
-                                M3[a, bb] = acc
+                                M3[a, bb] = const_motor_inertia[f, a, bb]
                         for a in range(4):
                             for bb in range(4):
                                 M3[min(a, 2), min(bb, 2)] += M4[a, bb]

@@ -24,12 +24,12 @@ _ITERATIONS = 3  # fixed-point steps of q̄(θ) from q = L⁻¹θ; each contract
 def force_estimates(theta, tau_s, normals, tip_length, tip_radius, ch, compliance, L_inv, out):
     """Estimated contact force (n,3) [N, world, on the finger] into ``out``.
 
-    ``theta``, ``tau_s`` (n,3): encoder and torque-sensor readings.  ``normals`` (n,3): where a row is zero
-    the force is taken to act at the pad point (as the Hand's estimate); otherwise at the point of the
-    fingertip capsule (``tip_length``, ``tip_radius``) lowest along that unit normal.  ``ch``: the
-    controller's :class:`~dlrhit_gym.kinematics.ChainArrays`.
+    ``theta``, ``tau_s`` (3n,): encoder and torque-sensor readings per motor (motor ``3 f + m``).
+    ``normals`` (n,3): where a row is zero the force is taken to act at the pad point (as the Hand's
+    estimate); otherwise at the point of the fingertip capsule (``tip_length``, ``tip_radius``) lowest
+    along that unit normal.  ``ch``: the controller's :class:`~dlrhit_gym.kinematics.ChainArrays`.
     """
-    n = theta.shape[0]
+    n = theta.shape[0] // 3
     R = np.empty((3, 3, 3))
     P = np.empty((3, 3))
     A = np.empty((4, 3))
@@ -41,21 +41,21 @@ def force_estimates(theta, tau_s, normals, tip_length, tip_radius, ch, complianc
     J4 = np.empty((1, 3, 4))
     Jth = np.empty((3, 3))
     qbar = np.empty((n, 3))
-    theta_flat = theta.copy().reshape(3 * n)
     p = np.empty(3)
     b = np.empty(3)
     G = np.empty((3, 3))
     Ginv = np.empty((3, 3))
     Jb = np.empty(3)
     for f in range(n):
+        t0, t1, t2 = theta[3 * f], theta[3 * f + 1], theta[3 * f + 2]
         for i in range(3):
-            qbar[f, i] = L_inv[i, 0] * theta[f, 0] + L_inv[i, 1] * theta[f, 1] + L_inv[i, 2] * theta[f, 2]
+            qbar[f, i] = L_inv[i, 0] * t0 + L_inv[i, 1] * t1 + L_inv[i, 2] * t2
         for it in range(_ITERATIONS + 1):
-            fold_distal(qbar[f], q4)
+            fold_distal(qbar, f, q4)
             finger_fk(q4, ch, f, R, P, A, C, x)
             link_gravity(ch.mass, ch.gravity, f, A, P, C, Jc, g)
             if it < _ITERATIONS:
-                gravity_equilibrium_step(theta_flat, g, compliance, L_inv, qbar, f)
+                gravity_equilibrium_step(theta, g, compliance, L_inv, qbar, f)
         nrm = normals[f]
         if nrm[0] == 0.0 and nrm[1] == 0.0 and nrm[2] == 0.0:
             p[:] = x
@@ -73,7 +73,7 @@ def force_estimates(theta, tau_s, normals, tip_length, tip_radius, ch, complianc
         # b = ḡ(θ) − τ_s, ḡ = L⁻ᵀ Sᵀ g
         g0, g1, g2 = g[f, 0], g[f, 1], g[f, 2] + g[f, 3]
         for c in range(3):
-            b[c] = L_inv[0, c] * g0 + L_inv[1, c] * g1 + L_inv[2, c] * g2 - tau_s[f, c]
+            b[c] = L_inv[0, c] * g0 + L_inv[1, c] * g1 + L_inv[2, c] * g2 - tau_s[3 * f + c]
         # damped least squares of J_θᵀ F = b: (J_θ J_θᵀ + λ I) F = J_θ b, 3×3 by hand (no BLAS, no scipy)
         for r in range(3):
             for c in range(3):

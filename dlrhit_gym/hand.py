@@ -89,6 +89,20 @@ class ContactSamples(NamedTuple):
     tip: np.ndarray  # (S, n, 3) [m] fingertip pad site
 
 
+def _joint_space_inertia(b_scaled: np.ndarray) -> np.ndarray:
+    """Lᵀ diag(B_θ) L (n,3,3) of every finger from the motors' scaled inertias (3n,): the motor part of M̄."""
+    L = COUPLING
+    out = np.zeros((b_scaled.size // 3, 3, 3))
+    for f in range(out.shape[0]):
+        for a in range(3):
+            for b in range(3):
+                acc = 0.0
+                for k in range(3):  # the kernel's former summation order: bit-identical
+                    acc += L[k, a] * b_scaled[3 * f + k] * L[k, b]
+                out[f, a, b] = acc
+    return out
+
+
 def _as_float_array(value, name: str, shape: tuple[int, ...], broadcast: bool = False) -> np.ndarray:
     """``value`` as a finite float array of ``shape`` (with ``broadcast``: anything that broadcasts to it)."""
     try:
@@ -429,13 +443,15 @@ class Hand:
         q_proc = np.array([0.0, o.velocity_process, o.torque_process, o.viscous_process, o.coulomb_process])
         tc = c.target_time_constant
         alpha = 1.0 if tc <= 0 else self.dt / (tc + self.dt)
+        b_scaled = c.inertia_scale * self._b_motor
         return _kernel.Constants(
             self.dt,
             COUPLING,
             L_INV,
             self._compliance,
             self._b_motor,
-            c.inertia_scale * self._b_motor,
+            b_scaled,
+            _joint_space_inertia(b_scaled),
             c.singularity_damping,
             res,
             self.observer == "ekf",
@@ -649,8 +665,16 @@ class Hand:
         """
         g, n = self.params.geometry, self.n
         nrm = np.zeros((n, 3)) if normals is None else _as_float_array(normals, "normals", (n, 3))
-        theta, tau_s = self._theta_prev.reshape(n, 3), self._tau_s.reshape(n, 3)
-        args = (theta, tau_s, nrm, g.distal_length, g.tip_radius, self._chains, self._compliance, L_INV)
+        args = (
+            self._theta_prev,
+            self._tau_s,
+            nrm,
+            g.distal_length,
+            g.tip_radius,
+            self._chains,
+            self._compliance,
+            L_INV,
+        )
         args += (np.empty((n, 3)),)
         if self._force_estimates is None:  # called every env step: skip numba's type dispatch as for the kernel
             self._force_estimates = _kernel.entry_point(args, force_estimates)

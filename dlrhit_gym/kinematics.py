@@ -141,12 +141,12 @@ def link_inertia(mass, inertia, f, R, A, Jc, IA, M4):
 
 
 @njit(cache=True)
-def fold_distal(q3, q4):
-    """q4 = S q3: the distal joint follows the middle joint 1:1."""
-    q4[0] = q3[0]
-    q4[1] = q3[1]
-    q4[2] = q3[2]
-    q4[3] = q3[2]
+def fold_distal(q3, f, q4):
+    """q4 = S q3[f] (``q3`` (n,3)): the distal joint follows the middle joint 1:1."""
+    q4[0] = q3[f, 0]
+    q4[1] = q3[f, 1]
+    q4[2] = q3[f, 2]
+    q4[3] = q3[f, 2]
 
 
 @njit(cache=True)
@@ -288,6 +288,6 @@ class FingerChains:
         qbar = (L_INV @ theta)[None]
         q4 = np.empty(4)
         for _ in range(iterations):
-            fold_distal(qbar[0], q4)
+            fold_distal(qbar, 0, q4)
             gravity_equilibrium_step(theta, self.holding_torque(f, q4)[None], compliance, L_INV, qbar, 0)
         return qbar[0]
