@@ -13,7 +13,6 @@ ratio is the median over repeats, the times the best.
 from __future__ import annotations
 
 import argparse
-import statistics
 
 import gymnasium as gym
 import numpy as np
@@ -21,8 +20,7 @@ import numpy as np
 import dlrhit_gym.envs  # noqa: F401  (registers the tasks)
 from dlrhit_gym.envs import ENV_IDS
 
-from .bare import BareReplay
-from .throughput import check_same_trajectory, paired_cost
+from .throughput import paired_cost
 
 TASKS = [t for t in ENV_IDS if t != "DLRHit/HandReachDense-v0"]  # same dynamics as HandReach-v0
 
@@ -41,12 +39,8 @@ def step_cost(task: str, seconds: float = 2.0, repeats: int = 3) -> dict:
             env.step(action)
     if len(records) != n:
         raise RuntimeError(f"{task}: {len(records)} runs of the hand in {n} steps (one per step expected)")
-    bare = BareReplay(env.model, env.hand.index.actuator, env.hand.n_sub)
-    full, replay = paired_cost(lambda k: env.step(action), records, bare, repeats, lambda: env.reset(seed=0))
-    check_same_trajectory(env.data, bare)
+    f, b, ratio = paired_cost(env.hand, records, lambda k: env.step(action), lambda: env.reset(seed=0), repeats, n)
     env.close()
-    f, b = min(full) / n, min(replay) / n
-    ratio = statistics.median(x / y for x, y in zip(full, replay, strict=True))
     return {"task": task, "steps_per_s": 1.0 / f, "step_ms": 1e3 * f, "mj_step_ms": 1e3 * b, "ratio": ratio}
 
 

@@ -31,9 +31,12 @@ from dlrhit_gym import FINGERS, Hand
 from .bare import BareReplay
 
 
-def paired_cost(advance, records, bare: BareReplay, repeats: int, restart) -> tuple[list[float], list[float]]:
-    """Per repeat the wall seconds of the full runs and of their bare replays, alternating run by run:
-    ``restart()`` resets to the recorded start, ``advance(k)`` makes run ``k`` again."""
+def paired_cost(hand: Hand, records, advance, restart, repeats: int, units: int) -> tuple[float, float, float]:
+    """The recorded runs of ``hand`` made again (``restart()`` resets to the recorded start, ``advance(k)``
+    makes run ``k``), each followed by its bare replay; returns the best seconds per unit (``units`` in all
+    the runs: ticks, env steps) of the full runs and of the replays, and the median ratio over ``repeats``.
+    Raises if the replay did not land on the run's final state (the comparison would be unfair)."""
+    bare = BareReplay(hand.model, hand.index.actuator, hand.n_sub)
     torques = [bare.torques(r) for r in records]
     full, replay = [], []
     for _ in range(repeats):
@@ -46,12 +49,10 @@ def paired_cost(advance, records, bare: BareReplay, repeats: int, restart) -> tu
             b += bare.seconds(record, tau)
         full.append(f)
         replay.append(b)
-    return full, replay
-
-
-def check_same_trajectory(data: mujoco.MjData, bare: BareReplay) -> None:
-    if not np.array_equal(data.qpos, bare.final_qpos()):
+    if not np.array_equal(hand.data.qpos, bare.final_qpos()):
         raise RuntimeError("the bare replay left the recorded trajectory: the comparison would be unfair")
+    ratio = statistics.median(x / y for x, y in zip(full, replay, strict=True))
+    return min(full) / units, min(replay) / units, ratio
 
 
 def tick_cost(fingers, seconds: float = 2.0, repeats: int = 5, chunk: float = 0.2) -> dict:
@@ -63,12 +64,8 @@ def tick_cost(fingers, seconds: float = 2.0, repeats: int = 5, chunk: float = 0.
     with hand.recording() as records:
         for _ in range(n_chunks):
             hand.run(chunk)
-    bare = BareReplay(hand.model, hand.index.actuator, hand.n_sub)
-    full, replay = paired_cost(lambda k: hand.run(chunk), records, bare, repeats, lambda: hand.reset(seed=0))
-    check_same_trajectory(hand.data, bare)
     n_ticks = sum(len(r.trace.time) for r in records)
-    f, b = min(full) / n_ticks, min(replay) / n_ticks
-    ratio = statistics.median(x / y for x, y in zip(full, replay, strict=True))
+    f, b, ratio = paired_cost(hand, records, lambda k: hand.run(chunk), lambda: hand.reset(seed=0), repeats, n_ticks)
     return {"fingers": len(fingers), "tick_us": f * 1e6, "mj_step_us": b * 1e6, "ratio": ratio, "ticks_per_s": 1.0 / f}
 
 
