@@ -149,6 +149,19 @@ def push_and_release(
     }
 
 
+def press_into_wall(hand: Hand, stiffness: float, penetration: float, settle: float = 0.5) -> np.ndarray:
+    """Move x_d of finger 0 from its rest point to ``penetration`` beyond the wall in 0.5 s, with K_x =
+    ``stiffness`` on every axis, then hold for ``settle`` s; returns the wall normal (toward the finger)."""
+    n, x0 = hand.surface.normal, hand.target[0]
+    gap = float(n @ (x0 - hand.surface.point))
+    hand.set_target(x0[None], stiffness=[[stiffness] * 3])
+    for s in np.linspace(0, 1, 50):
+        hand.set_target((x0 - n * (gap + penetration) * s)[None])
+        hand.run(0.01)
+    hand.run(settle)
+    return n
+
+
 FELT_STIFFNESS = (50.0, 100.0, 200.0, 300.0, 500.0, 1000.0, 1500.0, 2000.0)
 """K_x [N/m] of the felt-stiffness sweep (the action space's range)."""
 
@@ -172,13 +185,7 @@ def felt_stiffness(
                     perfect_sensors=perfect_sensors,
                     stiffness_compensation=compensation,
                 )
-                n, x0 = hand.surface.normal, hand.target[0]
-                gap = float(n @ (x0 - hand.surface.point))
-                hand.set_target(x0[None], stiffness=[[K] * 3])
-                for s in np.linspace(0, 1, 50):
-                    hand.set_target((x0 - n * (gap + penetration) * s)[None])
-                    hand.run(0.01)
-            hand.run(0.5)
+                n = press_into_wall(hand, K, penetration)
             depth = float((hand.tip_position()[0] - hand.target[0]) @ n)
             out[key].append(float(hand.tip_force()[0] @ n) / (K * depth))
         J = hand.chains.tip_jacobian(0, DISTAL_MAP @ L_INV @ hand.encoder_positions()[0]) @ DISTAL_MAP

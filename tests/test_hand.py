@@ -10,7 +10,7 @@ import pytest
 
 from dlrhit_gym import Hand, HandParams
 from dlrhit_gym.contacts import contact_forces
-from dlrhit_gym.experiments import felt_stiffness, series_stiffness_force
+from dlrhit_gym.experiments import felt_stiffness, press_into_wall, series_stiffness_force
 from dlrhit_gym.hand import SimulationUnstable
 from dlrhit_gym.kinematics import L_INV, joint_compliance
 from dlrhit_gym.params import COUPLING, DISTAL_MAP
@@ -201,13 +201,7 @@ def test_noise_drawn_in_blocks_is_the_noise_of_one_draw_per_run():
 # ---------------------------------------------------------------- wall contact (Fig. 3)
 def _press(K_x: float, penetration: float):
     hand = Hand(scene="wall", fingers=("index",), seed=0)
-    n, x0 = hand.surface.normal, hand.target[0]
-    gap = float(n @ (x0 - hand.surface.point))
-    hand.set_target(x0[None], stiffness=[[K_x] * 3])
-    for s in np.linspace(0, 1, 50):
-        hand.set_target((x0 - n * (gap + penetration) * s)[None])
-        hand.run(0.01)
-    hand.run(0.5)
+    n = press_into_wall(hand, K_x, penetration)
     force = hand.tip_force()[0]
     q4 = DISTAL_MAP @ L_INV @ hand.motor_positions()[0]
     J_theta = hand.chains.tip_jacobian(0, q4) @ DISTAL_MAP @ L_INV
