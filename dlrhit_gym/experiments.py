@@ -17,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .figures import pyplot, save
 from .friction import FrictionParams, identify, save_friction_params
 from .hand import Hand, Trace
 from .kinematics import L_INV, joint_compliance
@@ -296,10 +297,7 @@ def markdown_table(header: tuple[str, ...], rows: list[tuple[str, ...]], align: 
 
 
 def _plots(out: Path, wall: dict, push: dict, push_off: dict, ident: dict, obs: dict, felt: dict) -> list[str]:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()
 
     files = []
     fig, ax = plt.subplots(2, 1, figsize=(7, 5.5), sharex=True)
@@ -317,10 +315,7 @@ def _plots(out: Path, wall: dict, push: dict, push_off: dict, ident: dict, obs: 
     ax[1].set_xlabel("time [s]")
     ax[1].set_ylabel("normal force [N]")
     ax[1].legend(fontsize=8)
-    fig.tight_layout()
-    files.append("fig3_wall_contact.png")
-    fig.savefig(out / files[-1], dpi=120)
-    plt.close(fig)
+    save(fig, out, "fig3_wall_contact.png", files, dpi=120)
 
     fig, ax = plt.subplots(1, 2, figsize=(10, 4))
     for k, lab in enumerate("xyz"):
@@ -338,10 +333,7 @@ def _plots(out: Path, wall: dict, push: dict, push_off: dict, ident: dict, obs: 
     ax[1].set_xticks(idx, ["x", "y", "z"])
     ax[1].set_ylabel("max static error over 6 pushes [mm]")
     ax[1].legend(fontsize=8)
-    fig.tight_layout()
-    files.append("fig4_push_release.png")
-    fig.savefig(out / files[-1], dpi=120)
-    plt.close(fig)
+    save(fig, out, "fig4_push_release.png", files, dpi=120)
 
     fig, ax = plt.subplots(1, 3, figsize=(11, 3.5))
     for k, (key, lab) in enumerate((("inertia", "B [kg·m²]"), ("viscous", "β [N·m·s/rad]"), ("coulomb", "α [N·m]"))):
@@ -352,10 +344,7 @@ def _plots(out: Path, wall: dict, push: dict, push_off: dict, ident: dict, obs: 
         ax[k].set_title(lab)
     ax[0].legend(fontsize=8)
     fig.suptitle("Friction identification (30) from encoder differences and torque sensors")
-    fig.tight_layout()
-    files.append("friction_identification.png")
-    fig.savefig(out / files[-1], dpi=120)
-    plt.close(fig)
+    save(fig, out, "friction_identification.png", files, dpi=120)
 
     fig, ax = plt.subplots(3, 1, figsize=(8, 7), sharex=True)
     sel = slice(int(1.0 / (obs["time"][1] - obs["time"][0])), int(1.2 / (obs["time"][1] - obs["time"][0])))
@@ -375,10 +364,7 @@ def _plots(out: Path, wall: dict, push: dict, push_off: dict, ident: dict, obs: 
     ax[2].set_ylabel("ĉ [N·m]")
     ax[2].set_xlabel("time [s]")
     ax[1].legend(fontsize=7, ncol=4)
-    fig.tight_layout()
-    files.append("observer.png")
-    fig.savefig(out / files[-1], dpi=120)
-    plt.close(fig)
+    save(fig, out, "observer.png", files, dpi=120)
 
     fig, ax = plt.subplots(figsize=(6, 4))
     ax.semilogx(felt["stiffness"], felt["plain"], "o-", label="the paper's law (springs in series)")
@@ -388,10 +374,7 @@ def _plots(out: Path, wall: dict, push: dict, push_off: dict, ident: dict, obs: 
     ax.set_ylabel("felt / commanded stiffness")
     ax.set_title("Felt stiffness against the wall, x_d 3 mm beyond it")
     ax.legend(fontsize=8)
-    fig.tight_layout()
-    files.append("felt_stiffness.png")
-    fig.savefig(out / files[-1], dpi=120)
-    plt.close(fig)
+    save(fig, out, "felt_stiffness.png", files, dpi=120)
     return files
 
 

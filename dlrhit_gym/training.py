@@ -413,12 +413,9 @@ def write_learning_curve(out: Path, title: str, wall_time_s: float | None = None
     rows = ["timesteps,mean_return,std_return,success_rate"]
     rows += [f"{s},{r.mean():.6g},{r.std():.6g},{p:.4g}" for s, r, p in zip(steps, returns, success, strict=True)]
     (out / "learning_curve.csv").write_text("\n".join(rows) + "\n")
-    import matplotlib
+    from .figures import pyplot, save
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, ax = plt.subplots(figsize=(6, 3.5))
+    fig, ax = pyplot().subplots(figsize=(6, 3.5))
     m, s = returns.mean(axis=1), returns.std(axis=1)
     ax.plot(steps, m, "b", label="mean evaluation return")
     ax.fill_between(steps, m - s, m + s, color="b", alpha=0.2)
@@ -430,6 +427,4 @@ def write_learning_curve(out: Path, title: str, wall_time_s: float | None = None
     ax2.set_ylabel("success rate", color="g")
     suffix = f" — {wall_time_s / 60:.0f} min" if wall_time_s else ""
     ax.set_title(title + suffix, fontsize=9)
-    fig.tight_layout()
-    fig.savefig(out / "learning_curve.png", dpi=110)
-    plt.close(fig)
+    save(fig, out, "learning_curve.png")

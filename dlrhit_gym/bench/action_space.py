@@ -23,6 +23,8 @@ from pathlib import Path
 
 import numpy as np
 
+from ..figures import pyplot, save
+
 ACTION_SPACES: dict[str, dict] = {
     "impedance/variable_kp": {"control": "impedance", "impedance_mode": "variable_kp"},
     "impedance/fixed": {"control": "impedance", "impedance_mode": "fixed"},
@@ -92,10 +94,7 @@ def one_run(job: tuple[str, str, int, int, int, str, bool]) -> dict:
 
 
 def _plot(rows: list[dict], out: Path) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()
 
     tasks = sorted({r["task"] for r in rows})
     fig, axes = plt.subplots(2, len(tasks), figsize=(5.5 * len(tasks), 6.5), squeeze=False, sharex="col")
@@ -117,9 +116,7 @@ def _plot(rows: list[dict], out: Path) -> None:
         axes[0, col].legend(fontsize=8)
         axes[1, col].set_ylabel("evaluation return")
         axes[1, col].set_xlabel("environment steps")
-    fig.tight_layout()
-    fig.savefig(out / "learning_curves.png", dpi=110)
-    plt.close(fig)
+    save(fig, out, "learning_curves.png")
 
 
 def _summary(rows: list[dict]) -> str:

@@ -13,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..figures import pyplot, save
 from .design import COLUMNS, FACTORS, METRICS, NOISE_LEVELS, NOMINAL
 from .protocol import PROTOCOL, Protocol, step_trace
 
@@ -126,10 +127,7 @@ def _num(v: float, fmt: str = ".3g") -> str:
 
 
 def _plots(out: Path, rows: Sequence[dict], agg: dict[tuple, dict], protocol: Protocol) -> list[str]:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()
 
     files: list[str] = []
     rs_all = sorted({a["inertia_scale"] for a in agg.values()})
@@ -178,10 +176,7 @@ def _plots(out: Path, rows: Sequence[dict], agg: dict[tuple, dict], protocol: Pr
             "friction compensation, nominal sensor noise); mean over seeds; U = unstable",
             fontsize=10,
         )
-        fig.tight_layout()
-        files.append("heatmaps.png")
-        fig.savefig(out / files[-1], dpi=110)
-        plt.close(fig)
+        save(fig, out, "heatmaps.png", files)
 
     stab = stability_map(rows)
     if stab:
@@ -207,10 +202,7 @@ def _plots(out: Path, rows: Sequence[dict], agg: dict[tuple, dict], protocol: Pr
         fig.suptitle(
             f"Stability map: number of the {len(sxis)} damping ratios ξ ∈ {sxis} that go unstable", fontsize=10
         )
-        fig.tight_layout()
-        files.append("stability_map.png")
-        fig.savefig(out / files[-1], dpi=110)
-        plt.close(fig)
+        save(fig, out, "stability_map.png", files)
 
     if nominal:
         # --- step responses
@@ -246,10 +238,7 @@ def _plots(out: Path, rows: Sequence[dict], agg: dict[tuple, dict], protocol: Pr
             ax.set_ylabel("true fingertip along the step [mm]")
             ax.set_title("step response: " + title, fontsize=10)
             ax.legend(fontsize=6)
-        fig.tight_layout()
-        files.append("step_responses.png")
-        fig.savefig(out / files[-1], dpi=110)
-        plt.close(fig)
+        save(fig, out, "step_responses.png", files)
 
     variants = [v for v in _variants(agg) if v[1]]
     if variants:
@@ -287,10 +276,7 @@ def _plots(out: Path, rows: Sequence[dict], agg: dict[tuple, dict], protocol: Pr
             "One factor at a time around the nominal settings (ξ = 0.7, mean over seeds); × at the bottom = unstable",
             fontsize=10,
         )
-        fig.tight_layout()
-        files.append("one_factor.png")
-        fig.savefig(out / files[-1], dpi=110)
-        plt.close(fig)
+        save(fig, out, "one_factor.png", files)
     return files
 
 
