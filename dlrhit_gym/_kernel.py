@@ -171,11 +171,24 @@ class Log(NamedTuple):
 class Samples(NamedTuple):
     """TRUE fingertip contact forces and pad positions, sampled every ``every`` ticks (0: never) at the end of
     the tick: the net force of MuJoCo's contact sensor (the force that acted during the tick's last physics
-    step, on the finger) and the pad site."""
+    step, on the finger) and the pad site; the sample at the end of the run is the final state's (after the
+    closing ``mj_forward``)."""
 
     every: int
     force: np.ndarray  # (S, n, 3) [N], world frame
     tip: np.ndarray  # (S, n, 3) [m]
+
+
+@njit(cache=True, inline="always")
+def _sample(samples, k, plant):
+    """Sample ``k`` of :class:`Samples`: each fingertip's contact sensor (the finger's force on its partners,
+    negated: the force on the finger) and pad site, as the data hold them now."""
+    if k < samples.force.shape[0]:
+        for f in range(plant.tip_site.shape[0]):
+            adr, site = plant.tip_force_adr[f], plant.tip_site[f]
+            for j in range(3):
+                samples.force[k, f, j] = -plant.sensordata[adr + j]
+                samples.tip[k, f, j] = plant.site_xpos[site, j]
 
 
 @njit(cache=True, nogil=True)  # releases the GIL: hands in threads step in parallel (envs.vector)
@@ -233,16 +246,12 @@ def run_ticks(n_ticks, noise, plant, ch, const, cmd, st, log, samples):
     plant_n_sub = plant.n_sub
     plant_qpos = plant.qpos
     plant_qvel = plant.qvel
-    plant_sensordata = plant.sensordata
     plant_site_xpos = plant.site_xpos
     plant_spring_stiffness = plant.spring_stiffness
-    plant_tip_force_adr = plant.tip_force_adr
     plant_tip_site = plant.tip_site
     plant_xfrc_applied = plant.xfrc_applied
     plant_xipos = plant.xipos
     samples_every = samples.every
-    samples_force = samples.force
-    samples_tip = samples.tip
     st_D = st.D
     st_Kx = st.Kx
     st_design_countdown = st.design_countdown
@@ -417,14 +426,8 @@ def run_ticks(n_ticks, noise, plant, ch, const, cmd, st, log, samples):
             n_log += 1
         for _ in range(plant_n_sub):
             mj_step(plant_model_address, plant_data_address)
-        if samples_every > 0 and (t + 1) % samples_every == 0:
-            k_s = (t + 1) // samples_every - 1
-            if k_s < samples_force.shape[0]:
-                for f in range(n):
-                    adr, site = plant_tip_force_adr[f], plant_tip_site[f]
-                    for k in range(3):  # the sensor reports the finger's force on its partners
-                        samples_force[k_s, f, k] = -plant_sensordata[adr + k]
-                        samples_tip[k_s, f, k] = plant_site_xpos[site, k]
+        if samples_every > 0 and (t + 1) % samples_every == 0 and t + 1 < n_ticks:  # the last: after mj_forward
+            _sample(samples, (t + 1) // samples_every - 1, plant)
         # --- instability: a non-finite or runaway velocity on any dof (hand or free object) ends the run
         for k in range(plant_qvel.shape[0]):
             v = plant_qvel[k]
@@ -432,6 +435,8 @@ def run_ticks(n_ticks, noise, plant, ch, const, cmd, st, log, samples):
                 mj_forward(plant_model_address, plant_data_address)
                 return STATUS_UNSTABLE, t + 1
     mj_forward(plant_model_address, plant_data_address)  # positions, sensors and contacts of the final state
+    if samples_every > 0 and n_ticks % samples_every == 0:
+        _sample(samples, n_ticks // samples_every - 1, plant)
     return STATUS_OK, n_ticks
 
 

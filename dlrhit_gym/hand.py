@@ -507,10 +507,7 @@ class Hand:
         n_ticks = self._ticks(duration)
         if not isinstance(n_samples, (int, np.integer)) or n_samples < 1 or n_ticks % n_samples:
             raise ValueError(f"n_samples must be a positive divisor of the {n_ticks} ticks, got {n_samples!r}")
-        samples = self._advance(duration, False, n_ticks // n_samples)[1]
-        samples.force[-1] = self.tip_force()
-        samples.tip[-1] = self.tip_position()
-        return samples
+        return self._advance(duration, False, n_ticks // n_samples)[1]
 
     def _ticks(self, duration) -> int:
         try:
