@@ -5,7 +5,7 @@
   <option timestep="0.0002" integrator="implicitfast" cone="elliptic"/>
   <default>
     <default class="dlrhit">
-      <geom contype="1" conaffinity="1" priority="0" condim="3" solref="0.02 1" solimp="0.9 0.95 0.001 0.5 2" friction="1 0.005 0.0001" rgba="0.6 0.6 0.65 1"/>
+      <geom contype="1" conaffinity="1" priority="0" condim="3" solref="0.003 1" solimp="0.925 0.97 0.001 0.5 2" friction="1 0.005 0.0001" rgba="0.6 0.6 0.65 1"/>
       <site size="0.002" rgba="1 0.2 0.2 1" group="4"/>
       <equality solref="0.001 1" solimp="0.95 0.99 0.001"/>
       <default class="link">

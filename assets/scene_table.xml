@@ -16,7 +16,7 @@
     <camera name="task_view" pos="0.12 -0.32 0.16" xyaxes="1 0 0 0 0.25 1" mode="fixed"/>
     <body name="surface" mocap="true" pos="0.1 0 0.05">
       <geom name="surface" type="box" size="0.12 0.12 0.01" pos="0 0 -0.01" rgba="0.55 0.45 0.35 1"
-            priority="1" condim="3" solref="0.011 1" solimp="0.925 0.97 0.001 0.5 2" friction="1 0.005 0.0001"/>
+            priority="1" condim="3" solref="0.003 1" solimp="0.925 0.97 0.001 0.5 2" friction="1 0.005 0.0001"/>
       <site name="surface" size="0.003" rgba="0 0 1 1"/>
     </body>
     <body name="object_sphere" pos="0.1 0 0.075">

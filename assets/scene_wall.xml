@@ -16,7 +16,7 @@
     <camera name="task_view" pos="0.12 -0.32 0.16" xyaxes="1 0 0 0 0.25 1" mode="fixed"/>
     <body name="surface" mocap="true" pos="0.1 0 0">
       <geom name="surface" type="box" size="0.015 0.015 0.005" pos="0 0 -0.005" rgba="0.5 0.6 0.8 1"
-            priority="1" condim="3" solref="0.011 1" solimp="0.925 0.97 0.001 0.5 2" friction="1 0.005 0.0001"/>
+            priority="1" condim="3" solref="0.003 1" solimp="0.925 0.97 0.001 0.5 2" friction="1 0.005 0.0001"/>
       <site name="surface" size="0.003" rgba="0 0 1 1"/>
     </body>
   </worldbody>

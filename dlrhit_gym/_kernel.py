@@ -80,6 +80,8 @@ class Plant(NamedTuple):
     distal_body: np.ndarray  # (n,)
     tip_force_adr: np.ndarray  # (n,) sensordata address of each fingertip's contact sensor (net force)
     spring_stiffness: np.ndarray  # (3n,) the plant's K (the torque sensors measure these springs)
+    torque_gain: np.ndarray  # (3n,) 1 + gain error of each torque sensor
+    torque_offset: np.ndarray  # (3n,) N·m, bias of each torque sensor
     ctrl_lo: np.ndarray  # (3n,)
     ctrl_hi: np.ndarray  # (3n,)
 
@@ -112,6 +114,8 @@ class Command(NamedTuple):
 
     mode: int  # MODE_*
     xd: np.ndarray  # impedance: x_d [m]
+    xd_from: np.ndarray  # impedance: where a ramp to x_d starts [m]
+    ramp_ticks: int  # ticks of the linear ramp from xd_from to xd (0: a step to xd)
     K: np.ndarray  # (n,3,3) K_x [N/m]
     xi: np.ndarray  # ξ
     position: np.ndarray  # joint position: θ_d [rad]
@@ -140,6 +144,9 @@ class State(NamedTuple):
     x_theta: np.ndarray  # (n,3) x(q̄(θ))
     D: np.ndarray  # (n,3,3) D_x of the last damping design
     design_countdown: np.ndarray  # (1,) int64, ticks until the next damping design (0: at the next tick)
+    command_queue: np.ndarray  # (latency, 3n) motor torques computed but not yet acting (a ring)
+    queue_head: np.ndarray  # (1,) int64, the ring's oldest entry: the torque that acts this tick
+    ramp_tick: np.ndarray  # (1,) int64, ticks of the current x_d ramp done
 
 
 MOTOR_LOG = (
@@ -211,6 +218,8 @@ def run_ticks(n_ticks, noise, plant, ch, const, cmd, st, log, samples):
     cmd_position = cmd.position
     cmd_torque = cmd.torque
     cmd_xd = cmd.xd
+    cmd_xd_from = cmd.xd_from
+    cmd_ramp_ticks = cmd.ramp_ticks
     cmd_xi = cmd.xi
     const_L = const.L
     const_L_inv = const.L_inv
@@ -248,11 +257,16 @@ def run_ticks(n_ticks, noise, plant, ch, const, cmd, st, log, samples):
     plant_qvel = plant.qvel
     plant_site_xpos = plant.site_xpos
     plant_spring_stiffness = plant.spring_stiffness
+    plant_torque_gain = plant.torque_gain
+    plant_torque_offset = plant.torque_offset
     plant_tip_site = plant.tip_site
     plant_xfrc_applied = plant.xfrc_applied
     plant_xipos = plant.xipos
     samples_every = samples.every
     st_D = st.D
+    st_command_queue = st.command_queue
+    st_queue_head = st.queue_head
+    st_ramp_tick = st.ramp_tick
     st_Kx = st.Kx
     st_design_countdown = st.design_countdown
     st_eig_warm = st.eig_warm
@@ -270,6 +284,7 @@ def run_ticks(n_ticks, noise, plant, ch, const, cmd, st, log, samples):
     ch_mass, ch_inertia, ch_gravity = ch.mass, ch.inertia, ch.gravity
     n = plant_motor_qpos.shape[0]
     nm = 3 * n
+    latency = st_command_queue.shape[0]
     theta_meas = np.empty(nm)
     fric = np.empty(nm)
     u = np.empty(3)
@@ -293,7 +308,7 @@ def run_ticks(n_ticks, noise, plant, ch, const, cmd, st, log, samples):
     Lam = np.empty((3, 3))
     n_log = 0
     for t in range(n_ticks):
-        # --- sensors: encoders (quantized) and joint torque sensors K (θ − L q) + noise
+        # --- sensors: encoders (quantized) and joint torque sensors (1 + e) K (θ − L q) + offset + noise
         for f in range(n):
             for m in range(3):
                 i = 3 * f + m
@@ -301,7 +316,8 @@ def run_ticks(n_ticks, noise, plant, ch, const, cmd, st, log, samples):
                 lq = 0.0
                 for c in range(3):
                     lq += const_L[m, c] * plant_qpos[plant_link_qpos[f, c]]
-                st_tau_s[i] = plant_spring_stiffness[i] * (th - lq) + noise[t, i]
+                st_tau_s[i] = plant_torque_gain[i] * (plant_spring_stiffness[i] * (th - lq)) + plant_torque_offset[i]
+                st_tau_s[i] += noise[t, i]
                 theta_meas[i] = quantize(th, const_encoder_resolution)
         # --- observer (31)–(37) or finite differences
         if const_use_ekf:
@@ -332,10 +348,19 @@ def run_ticks(n_ticks, noise, plant, ch, const, cmd, st, log, samples):
                 fric[i] = friction_torque(st_vel_est[i], b, c, const_sign_band)
             else:
                 fric[i] = 0.0
-        # --- command filters: first order on x_d (rate limited), K_x and ξ
+        # --- command filters: first order on x_d (rate limited; after the ramp, if one), K_x and ξ
+        ramp = 1.0
+        if cmd_ramp_ticks > 0:
+            st_ramp_tick[0] = min(st_ramp_tick[0] + 1, cmd_ramp_ticks)
+            ramp = st_ramp_tick[0] / cmd_ramp_ticks
         for f in range(n):
             for k in range(3):
-                step = const_alpha * (cmd_xd[f, k] - st_xd[f, k])
+                goal = (
+                    cmd_xd[f, k]
+                    if cmd_ramp_ticks == 0
+                    else cmd_xd_from[f, k] + ramp * (cmd_xd[f, k] - cmd_xd_from[f, k])
+                )
+                step = const_alpha * (goal - st_xd[f, k])
                 st_xd[f, k] += min(max(step, -const_max_step), const_max_step)
                 st_xi[f, k] += const_alpha * (cmd_xi[f, k] - st_xi[f, k])
                 for j in range(3):
@@ -347,7 +372,8 @@ def run_ticks(n_ticks, noise, plant, ch, const, cmd, st, log, samples):
             st_design_countdown[0] = const_damping_every - 1 if design else st_design_countdown[0] - 1
         else:
             st_design_countdown[0] = 0  # the first impedance tick after another mode designs afresh
-        # --- controller per finger
+        # --- controller per finger; with latency the torques join the queue and its oldest ones act
+        head = st_queue_head[0]
         for f in range(n):  # whole arrays and the finger's index (a view handed to a call costs an atomic)
             if cmd_mode == MODE_MOTOR_TORQUE:
                 for m in range(3):
@@ -387,8 +413,12 @@ def run_ticks(n_ticks, noise, plant, ch, const, cmd, st, log, samples):
             for m in range(3):
                 i = 3 * f + m
                 val = min(max(tm[m], plant_ctrl_lo[i]), plant_ctrl_hi[i])
-                st_tau_m_last[i] = val
+                if latency > 0:
+                    val, st_command_queue[head, i] = st_command_queue[head, i], val
+                st_tau_m_last[i] = val  # the torque acting over this tick: the EKF's known input at the next
                 plant_ctrl[plant_actuator[f, m]] = val
+        if latency > 0:
+            st_queue_head[0] = (head + 1) % latency
         # --- external force at the fingertip pads (moment arm from the last forward pass)
         if cmd_ext_on:
             for f in range(n):

@@ -80,6 +80,8 @@ def wall_contact(
         if b == 1.0 and a == 1.0:
             predicted = series_stiffness_force(hand, 0, n, penetration, stiffness)
             steady = float(n @ hand.tip_force()[0])
+            d = hand.data
+            sink = -float(np.min(d.contact.dist[: d.ncon])) if d.ncon else 0.0  # into the wall (MuJoCo's distance)
     tr = _concat(traces)
     force = np.concatenate(forces)[:, 0] @ n
     pos = (tr.tip[:, 0] - hand.surface.point) @ n
@@ -95,6 +97,7 @@ def wall_contact(
         "stiffness": stiffness,
         "contact_time_s": float(tr.time[contact[0]]) if contact.size else None,
         "steady_force_n": steady,
+        "wall_penetration_m": sink,
         "predicted_force_n": predicted,
         "commanded_force_n": stiffness * penetration,
         "peak_force_n": float(force.max()),
@@ -444,6 +447,7 @@ def reproduce(out: Path, seed: int = 0) -> dict:
                 "stiffness",
                 "contact_time_s",
                 "steady_force_n",
+                "wall_penetration_m",
                 "predicted_force_n",
                 "commanded_force_n",
                 "peak_force_n",
@@ -481,6 +485,11 @@ def reproduce(out: Path, seed: int = 0) -> dict:
             "Fig. 3 steady force",
             f"{wall['steady_force_n']:.2f} N",
             f"{wall['predicted_force_n']:.2f} N series model, {wall['commanded_force_n']:.2f} N = K·p",
+        ),
+        (
+            "Fig. 3 fingertip sunk into the wall",
+            f"{wall['wall_penetration_m'] * 1e3:.3f} mm at {wall['steady_force_n']:.2f} N",
+            "< 0.05 mm at 2 N (rigid)",
         ),
         ("Fig. 4 static error x/y/z, EKF + comp.", fmt(*push["max_static_error_mm"]) + " mm", "< 0.2 mm (paper)"),
         (

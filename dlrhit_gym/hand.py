@@ -214,6 +214,7 @@ class Hand:
         self._no_log = _kernel.Log(0, np.zeros((0, n_motors, len(_kernel.MOTOR_LOG))), np.zeros((0, 1, 3, 3)))
         self._no_samples = _kernel.Samples(0, np.zeros((0, 1, 3)), np.zeros((0, 1, 3)))
         self.surface: Surface | None = None
+        self._torque_sensor_errors: tuple[np.ndarray, np.ndarray] | None = None
         self.reset(seed)
 
     # ------------------------------------------------------------------ reset and state
@@ -244,17 +245,28 @@ class Hand:
         mujoco.mj_forward(m, d)
         th = theta.ravel()
         fr = self._fric_fixed
-        self._tau_s = k_plant.ravel() * (th - (q3 @ COUPLING.T).ravel())  # the sensors read the plant's springs
+        s = self.params.sensors  # the plant's sensors (an env's randomisation may change them)
+        gain_error, offset = self._torque_sensor_errors or (s.torque_gain_error, s.torque_offset)
+        self._torque_gain = np.broadcast_to(1.0 + np.asarray(gain_error, float), (n, 3)).ravel().copy()
+        self._torque_offset = np.broadcast_to(np.asarray(offset, float), (n, 3)).ravel().copy()
+        # the sensors read the plant's springs, with their gain and offset errors (no noise at rest)
+        self._tau_s = self._torque_gain * (k_plant.ravel() * (th - (q3 @ COUPLING.T).ravel())) + self._torque_offset
         self._ekf_x, self._ekf_P = ekf_initial_state(th, self._tau_s, fr[:, 0], fr[:, 1])
         self._theta_prev = th.copy()
         self._vel_est = np.zeros(3 * n)
         self._tau_m_last = self._tau_s.copy()
+        holding = k_plant.ravel() * (th - (q3 @ COUPLING.T).ravel())  # the torques that hold the rest posture
+        self._command_queue = np.tile(holding, (s.latency_ticks, 1))  # in flight at reset: the holding torques
+        self._queue_head = np.zeros(1, dtype=np.int64)
         self._qbar = np.array([self.chains.equilibrium(f, theta[f], self._k_ctrl[3 * f : 3 * f + 3]) for f in range(n)])
         self._gq = np.array([self.chains.holding_torque(f, DISTAL_MAP @ self._qbar[f]) for f in range(n)])
         self._x_theta = np.array([self.chains.tip_position(f, DISTAL_MAP @ self._qbar[f]) for f in range(n)])
         c = self.params.controller
         self._xd_cmd = self._x_theta.copy()
         self._xd = self._x_theta.copy()
+        self._xd_from = self._x_theta.copy()
+        self._ramp_ticks = 0
+        self._ramp_tick = np.zeros(1, dtype=np.int64)
         self._K_felt = np.tile(np.eye(3) * c.stiffness, (n, 1, 1))
         self._K_cmd = self._motor_side_stiffness(self._K_felt)
         self._Kx = self._K_cmd.copy()
@@ -289,6 +301,21 @@ class Hand:
         else:
             low = tips[:, 2].min() - self.params.geometry.tip_radius
             self.set_surface([tips[:, 0].mean(), tips[:, 1].mean(), low - ps.table_gap], [0.0, 0.0, 1.0])
+
+    def set_torque_sensor_errors(self, gain_error=None, offset=None) -> None:
+        """Per-sensor calibration errors of the joint torque sensors, (n,3) each (motor order), from the next
+        :meth:`reset` on: a sensor reads (1 + gain_error) τ + offset [N·m] (plus noise).  Both None: every
+        sensor has ``params.sensors.torque_gain_error`` and ``torque_offset`` again.  The controller is not
+        told: it takes the readings as the joint torques (as a real one would)."""
+        if gain_error is None and offset is None:
+            self._torque_sensor_errors = None
+            return
+        s, shape = self.params.sensors, (self.n, 3)
+        gain = _as_float_array(s.torque_gain_error if gain_error is None else gain_error, "gain_error", shape, True)
+        off = _as_float_array(s.torque_offset if offset is None else offset, "offset", shape, True)
+        if np.any(gain <= -1.0):
+            raise ValueError(f"gain_error must be > -1 (a sensor reading (1 + gain_error) τ), got {gain!r}")
+        self._torque_sensor_errors = (gain, off)
 
     def set_surface(self, point, normal) -> None:
         """Move the scene's surface so that it passes through ``point`` with unit ``normal`` (world)."""
@@ -328,9 +355,11 @@ class Hand:
         """The commanded damping ratios ξ (n,3)."""
         return self._xi_cmd.copy()
 
-    def set_target(self, x_d, stiffness=None, damping_ratio=None) -> None:
+    def set_target(self, x_d, stiffness=None, damping_ratio=None, ramp: float = 0.0) -> None:
         """Impedance mode: virtual equilibrium ``x_d`` (n,3) [m], ``stiffness`` (n,3) diagonal or (n,3,3)
         SPD [N/m], ``damping_ratio`` scalar, (n,) or (n,3).  Changes pass the in-loop first-order filter.
+        ``ramp`` > 0 [s]: x_d moves there linearly over that time, from where the last command (or its
+        ramp) had brought it, instead of in one step (as robosuite's linear interpolator does).
 
         With ``stiffness_compensation`` every call (every command) recomputes the motor-side stiffness
         K′ = (K_x⁻¹ − J C Jᵀ)⁻¹ at the posture q̄(θ) of that moment and holds it until the next call: a
@@ -360,6 +389,15 @@ class Hand:
             self._K_cmd = self._motor_side_stiffness(self._K_felt)
         if stiffness is not None or damping_ratio is not None:
             stability.warn_if_unstable(self._K_cmd, self._xi_cmd, self.params.controller.inertia_scale, self.control_hz)
+        if not isinstance(ramp, (int, float)) or not np.isfinite(ramp) or ramp < 0:
+            raise ValueError(f"ramp must be a duration >= 0 [s], got {ramp!r}")
+        if self._ramp_ticks > 0:  # start from where the running ramp is now
+            s = self._ramp_tick[0] / self._ramp_ticks
+            self._xd_from = self._xd_from + s * (self._xd_cmd - self._xd_from)
+        else:
+            self._xd_from = self._xd_cmd
+        self._ramp_ticks = int(round(ramp * self.control_hz))
+        self._ramp_tick[0] = 0
         self._xd_cmd = xd
         self._mode = _kernel.MODE_IMPEDANCE
 
@@ -431,6 +469,8 @@ class Hand:
             ix.distal_body,
             ix.tip_force_adr,
             np.ascontiguousarray(m.tendon_stiffness[ix.tendon].ravel()),
+            self._torque_gain,
+            self._torque_offset,
             np.ascontiguousarray(lo),
             np.ascontiguousarray(hi),
         )
@@ -489,6 +529,9 @@ class Hand:
             self._x_theta,
             self._D,
             self._design_countdown,
+            self._command_queue,
+            self._queue_head,
+            self._ramp_tick,
         )
 
     def run(self, duration: float, record: bool = False) -> Trace | None:
@@ -552,6 +595,8 @@ class Hand:
         cmd = _kernel.Command(
             self._mode,
             self._xd_cmd,
+            self._xd_from,
+            self._ramp_ticks,
             self._K_cmd,
             self._xi_cmd,
             self._pos_cmd,

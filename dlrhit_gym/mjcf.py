@@ -202,7 +202,8 @@ def scene_xml(scene: str, p: HandParams | None = None) -> str:
     if scene not in SCENES:
         raise ValueError(f"scene must be one of {SCENES}, got {scene!r}")
     c = (p or HandParams()).contact
-    surface, obj = _contact("surface", c.surface), _contact("object", c.object)
+    surface = _contact(scene, getattr(c, scene)) if scene in ("wall", "table") else ""
+    obj = _contact("object", c.object)
     extra = ""
     if scene == "wall":
         extra = f"""

@@ -60,7 +60,7 @@ def load_model(scene: str, fingers: tuple[str, ...], params: HandParams) -> mujo
             _remove_finger(spec, f)
     model = spec.compile()
     apply_drive(model, fingers, params)
-    apply_contacts(model, params)
+    apply_contacts(model, params, scene)
     return model
 
 
@@ -68,21 +68,26 @@ OBJECT_GEOMS: tuple[str, ...] = ("object_sphere", "object_cylinder", "object_box
 """The free objects of the table scene."""
 
 
-def contact_kinds(model: mujoco.MjModel) -> dict[str, np.ndarray]:
-    """Geom ids of each kind of :class:`~dlrhit_gym.params.ContactParams`: "surface" (wall or table),
-    "object" (the free objects) and "finger" (every other colliding geom: links and palm)."""
+def contact_kinds(model: mujoco.MjModel, scene: str) -> dict[str, np.ndarray]:
+    """Geom ids of each kind of :class:`~dlrhit_gym.params.ContactParams`: the scene's surface ("wall" or
+    "table", the geom ``surface``), "object" (the free objects) and "finger" (every other colliding geom:
+    links and palm)."""
     names = [model.geom(g).name for g in range(model.ngeom)]
     surface = [g for g, n in enumerate(names) if n == "surface"]
     objects = [g for g, n in enumerate(names) if n in OBJECT_GEOMS]
     colliding = (model.geom_contype != 0) | (model.geom_conaffinity != 0)
     finger = [g for g in np.flatnonzero(colliding) if g not in surface and g not in objects]
-    return {k: np.array(v, int) for k, v in (("finger", finger), ("surface", surface), ("object", objects))}
+    kinds = {"finger": finger, "object": objects}
+    if surface:
+        kinds[scene] = surface
+    return {k: np.array(v, int) for k, v in kinds.items()}
 
 
-def apply_contacts(model: mujoco.MjModel, params: HandParams) -> None:
-    """Write ``params.contact`` into a compiled model: per kind of geom its priority (the higher one sets
-    every parameter of a contact, so MuJoCo never mixes two geoms), condim, solref, solimp and friction."""
-    for kind, geoms in contact_kinds(model).items():
+def apply_contacts(model: mujoco.MjModel, params: HandParams, scene: str) -> None:
+    """Write ``params.contact`` into a compiled model of ``scene``: per kind of geom its priority (the higher
+    one sets every parameter of a contact, so MuJoCo never mixes two geoms), condim, solref, solimp and
+    friction."""
+    for kind, geoms in contact_kinds(model, scene).items():
         c = getattr(params.contact, kind)
         model.geom_priority[geoms] = CONTACT_PRIORITY[kind]
         model.geom_condim[geoms] = c.condim

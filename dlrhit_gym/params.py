@@ -137,7 +137,23 @@ class SensorParams:
 
     encoder_resolution: float = 2.0e-5  # rad per count on the link side of the gear [E]
     torque_noise: float = 2.0e-3  # N·m standard deviation of the joint torque sensor [E]
-    perfect: bool = False  # True: no quantization and no noise
+    perfect: bool = False  # True: no quantization and no noise (offset and gain error stay)
+    # sensing-to-actuation latency in control ticks: the motor torque computed from the readings of tick k
+    # acts from tick k + latency_ticks on.  0: the paper's loop reads, computes and actuates within one 200 µs
+    # cycle; the bus timing of the hand is not published [E]
+    latency_ticks: int = 0
+    torque_offset: float = 0.0  # N·m, bias of every joint torque sensor (reads τ + offset) [E]
+    torque_gain_error: float = 0.0  # relative gain error of every joint torque sensor (reads (1 + e) τ) [E]
+
+    def __post_init__(self):
+        if isinstance(self.latency_ticks, bool) or not isinstance(self.latency_ticks, (int, np.integer)):
+            raise ValueError(f"sensors.latency_ticks must be an integer >= 0, got {self.latency_ticks!r}")
+        if self.latency_ticks < 0:
+            raise ValueError(f"sensors.latency_ticks must be an integer >= 0, got {self.latency_ticks!r}")
+        for name in ("torque_offset", "torque_gain_error"):
+            v = getattr(self, name)
+            if not isinstance(v, (int, float)) or not np.isfinite(v) or (name == "torque_gain_error" and v <= -1):
+                raise ValueError(f"sensors.{name} must be a finite number (gain error > -1), got {v!r}")
 
 
 @dataclass(frozen=True)
@@ -206,22 +222,29 @@ class ContactParams:
     MuJoCo would mix the parameters of two touching geoms (``solref``/``solimp`` averaged, friction the
     larger), and 4.1 removed ``solmix``, its weight.  Here each kind of geom has a ``priority`` and the
     geom of higher priority sets all of a contact's parameters, on every MuJoCo version:
-    finger (0) < surface (1) < object (2).  :func:`dlrhit_gym.model.apply_contacts` writes them into each
-    Hand's model (so overrides reach the plant); :mod:`dlrhit_gym.mjcf` writes them into ``assets/``.
+    finger (0) < wall or table (1) < object (2).  :func:`dlrhit_gym.model.apply_contacts` writes them into
+    each Hand's model (so overrides reach the plant); :mod:`dlrhit_gym.mjcf` writes them into ``assets/``.
+
+    Rigid bodies (aluminium links, the steel wall of Fig. 3, the grasped objects) meet through stiff
+    contacts: solref 0.003 s with solimp 0.925–0.97 is about 60 kN/m at the fingertip, 0.034 mm of penetration
+    at 2 N (a test measures it), 15 physics steps of time constant (MuJoCo advises ≥ 2).  A near-hard solimp (d → 0.999)
+    is no stiffer in effect but leaves the constraint undamped: a fingertip sliding on it chatters at any
+    physics step size, lifting off 5 % of the time even at μ = 0.05.  With true Coulomb friction on a rigid
+    table the elastic finger still chatters when dragged at 2 N above μ ≈ 0.25 (friction-induced vibration:
+    scripted wipes succeed 100 % at μ = 0.15, 80 % at 0.2, 0 % at 0.3); FingerSlide's table is a smooth one.
     """
 
-    # finger–finger and finger–palm: MuJoCo's defaults
-    finger: ContactSpec = ContactSpec((0.02, 1.0), (0.9, 0.95, 0.001, 0.5, 2.0), (1.0, 0.005, 0.0001), 3)
-    # anything against the wall or the table: the parameters that MuJoCo's mixing gave the fingertip–surface
-    # contact before they were made explicit (the surface's 0.002 s averaged with the finger's 0.02 s, the
-    # finger's larger friction 1.0).  About 5 kN/m: softer than a rigid block; kept so that the tasks and the
-    # trained baselines stay as they were recorded [E]
-    surface: ContactSpec = ContactSpec((0.011, 1.0), (0.925, 0.97, 0.001, 0.5, 2.0), (1.0, 0.005, 0.0001), 3)
+    # finger–finger and finger–palm: rigid links [E]
+    finger: ContactSpec = ContactSpec((0.003, 1.0), (0.925, 0.97, 0.001, 0.5, 2.0), (1.0, 0.005, 0.0001), 3)
+    # anything against the wall (Fig. 3, FingerPress): rigid [E]
+    wall: ContactSpec = ContactSpec((0.003, 1.0), (0.925, 0.97, 0.001, 0.5, 2.0), (1.0, 0.005, 0.0001), 3)
+    # anything against the table (FingerSlide, the objects' support): rigid as the wall [E]
+    table: ContactSpec = ContactSpec((0.003, 1.0), (0.925, 0.97, 0.001, 0.5, 2.0), (1.0, 0.005, 0.0001), 3)
     # grasped objects against fingers and table: stiff soft-finger contacts with torsional friction [E]
     object: ContactSpec = ContactSpec((0.004, 1.0), (0.99, 0.999, 0.001, 0.5, 2.0), (1.0, 0.005, 0.0001), 4)
 
 
-CONTACT_PRIORITY = {"finger": 0, "surface": 1, "object": 2}
+CONTACT_PRIORITY = {"finger": 0, "wall": 1, "table": 1, "object": 2}
 """MuJoCo ``priority`` of each kind of geom in :class:`ContactParams`."""
 
 

@@ -30,7 +30,9 @@ def test_reproduce_meets_the_papers_results(reproduced):
     _, s = reproduced
     wall = s["fig3_wall"]
     assert wall["gap_m"] == pytest.approx(0.011, abs=1e-6)
-    assert 0 < wall["steady_force_n"] <= wall["commanded_force_n"] * 1.05
+    # a rigid wall: the force of K_x in series with the joint springs (the friction band is about 8 % of it)
+    assert wall["steady_force_n"] == pytest.approx(wall["predicted_force_n"], rel=0.1)
+    assert 0 < wall["wall_penetration_m"] < 0.05e-3 * wall["steady_force_n"] / 2.0
     assert max(s["fig4_static_error_mm"]["friction_compensation_ekf"]) < 0.2
     # compensation helps: without it the worst axis is clearly worse
     assert max(s["fig4_static_error_mm"]["no_compensation"]) > max(

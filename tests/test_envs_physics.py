@@ -428,3 +428,27 @@ def test_throughput_benchmark_writes_json_beside_its_table(tmp_path):
     data = json.loads(out.read_text())
     assert [r["fingers"] for r in data["ticks"]] == [1, 5]
     assert all(r["tick_us"] > 0 and r["mj_step_us"] > 0 for r in data["ticks"]) and data["mujoco"]
+
+
+def test_slide_table_is_rigid_and_slides_with_the_tasks_friction():
+    """While the scripted wipe slides, the fingertip sinks less than 0.05 mm per 2 N into the table (MuJoCo's
+    contact distance) and the true contact force lies on the friction cone of ``contact_friction``."""
+    env = make("DLRHit/FingerSlide-v0", impedance_mode="variable")
+    u = env.unwrapped
+    policy = POLICIES["DLRHit/FingerSlide-v0"](env)
+    obs, _ = env.reset(seed=1)
+    ratios, sinks = [], []
+    tip = u.hand.tip_position()[0].copy()
+    for _ in range(100):
+        obs, _, _, _, info = env.step(policy(obs))
+        new = u.hand.tip_position()[0].copy()
+        speed = np.linalg.norm((new - tip)[:2]) * u.policy_hz
+        tip = new
+        f = info["tip_force"][0]
+        d = u.data
+        if f[2] > 1.0 and speed > 0.005:
+            ratios.append(np.linalg.norm(f[:2]) / f[2])
+            sinks.append(-float(np.min(d.contact.dist[: d.ncon])) / f[2])
+    assert len(ratios) > 20, "the fingertip does not slide on the table"
+    np.testing.assert_allclose(np.median(ratios), u.contact_friction, rtol=0.02)
+    assert 0.0 < max(sinks) < 0.05e-3 / 2.0

@@ -213,15 +213,44 @@ def _press(K_x: float, penetration: float):
 
 @pytest.mark.parametrize("K_x", [300.0, 800.0])
 def test_steady_wall_force_matches_the_commanded_stiffness(K_x):
+    """Fig. 3 against a rigid wall: the force is K_x in series with the joint springs, within the friction
+    band, and the fingertip sinks less than 0.05 mm per 2 N into the wall (MuJoCo's contact distance)."""
     penetration = 0.003
     f_n, predicted, band, hand = _press(K_x, penetration)
     assert f_n > 0.3 * K_x * penetration  # in contact, pressing
-    # force / (K_x · penetration) is near 1: below it by the joint springs in series and the friction band
-    assert predicted <= K_x * penetration
-    assert abs(f_n - predicted) < band + 0.1 * predicted
-    assert 0.5 < f_n / (K_x * penetration) <= 1.05
-    # the true fingertip stays on the (rigid) surface
-    assert abs(hand.surface.normal @ (hand.tip_position()[0] - hand.surface.point)) < 5e-4
+    assert predicted <= K_x * penetration  # the joint springs in series only soften
+    # the wall itself gives way by the contact's penetration: a rigid one adds nothing beyond the band
+    assert abs(f_n - predicted) < band
+    d = hand.data
+    sink = -float(np.min(d.contact.dist[: d.ncon]))
+    assert 0.0 < sink < 0.05e-3 * f_n / 2.0
+
+
+def test_wall_friction_is_the_declared_coefficient():
+    """Dragged along the wall, the fingertip slides with |F_t| = μ F_n for the wall's μ (0.4 here, below
+    the finger's 1.0: MuJoCo's own mixing would take the larger)."""
+    mu = 0.4
+    contact = HandParams().contact
+    wall = dataclasses.replace(contact.wall, friction=(mu, 0.005, 0.0001))
+    params = dataclasses.replace(HandParams(), contact=dataclasses.replace(contact, wall=wall))
+    hand = Hand(scene="wall", fingers=("index",), params=params, seed=0)
+    n = press_into_wall(hand, 500.0, 0.004)
+    t = np.cross(n, [0.0, 0.0, 1.0])
+    t /= np.linalg.norm(t)
+    x_d = hand.target[0].copy()
+    ratios = []
+    for k in range(100):  # x_d along the wall at 20 mm/s for 0.4 s
+        x_d += 0.02 * 0.004 * t
+        hand.set_target(x_d[None])
+        p0 = hand.tip_position()[0].copy()
+        hand.run(0.004)
+        speed = np.linalg.norm(hand.tip_position()[0] - p0) / 0.004
+        f = hand.tip_force()[0]
+        f_n = float(f @ n)
+        if k > 20 and speed > 0.005 and f_n > 0.5:
+            ratios.append(np.linalg.norm(f - f_n * n) / f_n)
+    assert len(ratios) > 30, "the fingertip does not slide"
+    np.testing.assert_allclose(np.median(ratios), mu, rtol=0.01)
 
 
 def test_sampled_contact_forces_are_the_solver_forces_on_the_finger():
@@ -370,3 +399,32 @@ def test_compiled_functions_take_few_named_arguments():
                 found[f"{mod.name}.{name}"] = len(inspect.signature(obj.py_func).parameters)
     assert "dlrhit_gym._kernel.run_ticks" in found and "dlrhit_gym.force_estimate.force_estimates" in found
     assert {k: v for k, v in found.items() if v > 12} == {}
+
+
+def test_a_ramped_target_moves_linearly_and_a_new_command_starts_where_the_ramp_is():
+    """set_target(ramp=T): the loop's x_d follows the line from the old to the new target, lagging it by the
+    first-order filter's time constant (a ramp at speed v through a filter τ trails by v τ), and ends there;
+    a command in mid-ramp starts its own ramp from the point reached."""
+    hand = Hand(fingers=("index",), seed=0, perfect_sensors=True)
+    x0 = hand.target[0]
+    step = np.array([0.004, -0.002, 0.003])
+    T, tau = 0.04, hand.params.controller.target_time_constant
+    hand.set_target((x0 + step)[None], ramp=T)
+    trace = hand.run(T, record=True)
+    t = trace.time - trace.time[0] + hand.dt  # the ramp's tick k ends at (k + 1) dt
+    s = np.clip(t / T, 0.0, 1.0)
+    steady = t > 4 * tau  # past the filter's start-up transient the lag is v τ
+    expected = x0 + np.outer(s - tau / T, step)
+    np.testing.assert_allclose(trace.target[steady, 0], expected[steady], atol=0.02 * np.linalg.norm(step))
+    np.testing.assert_allclose(hand.target[0], x0 + step)  # the commanded x_d: the ramp's end
+    hand.set_target(x0[None], ramp=T)
+    hand.run(T / 2)
+    hand.set_target((x0 - step)[None], ramp=T)  # from x0 + step/2, where the second ramp is now
+    trace = hand.run(T, record=True)
+    t = trace.time - trace.time[0] + hand.dt
+    mid = x0 + 0.5 * step
+    expected = mid + np.outer(np.clip(t / T, 0, 1) - tau / T, x0 - step - mid)
+    steady = t > 4 * tau
+    np.testing.assert_allclose(trace.target[steady, 0], expected[steady], atol=0.03 * np.linalg.norm(step))
+    with pytest.raises(ValueError, match="ramp"):
+        hand.set_target(x0[None], ramp=-1.0)

@@ -117,7 +117,7 @@ def test_contact_parameters_have_one_source(scene):
         np.testing.assert_array_equal(getattr(hand, k), v, err_msg=k)
     c = HandParams().contact
     s = raw.geom("surface").id
-    np.testing.assert_array_equal(raw.geom_solref[s], c.surface.solref)
+    np.testing.assert_array_equal(raw.geom_solref[s], getattr(c, scene).solref)
     assert raw.geom_priority[s] > raw.geom_priority[raw.geom("index_tip").id]
 
 
@@ -141,7 +141,7 @@ def test_simulated_contacts_carry_exactly_the_declared_parameters():
     from dlrhit_gym.params import ContactParams, ContactSpec
 
     surface = ContactSpec((0.003, 0.9), (0.96, 0.98, 0.002, 0.4, 3.0), (0.42, 0.004, 0.0002), 3)
-    params = dataclasses.replace(HandParams(), contact=dataclasses.replace(ContactParams(), surface=surface))
+    params = dataclasses.replace(HandParams(), contact=dataclasses.replace(ContactParams(), wall=surface))
     for p in (HandParams(), params):
         hand = Hand(scene="wall", fingers=("index",), params=p, seed=0)
         hand.set_target(hand.target - 0.015 * hand.surface.normal, stiffness=[[500, 500, 500]])  # 4 mm beyond
@@ -150,7 +150,7 @@ def test_simulated_contacts_carry_exactly_the_declared_parameters():
         ids = _touching(m, d, hand.index.tip_geom[0], m.geom("surface").id)
         assert ids, "the fingertip does not touch the wall"
         for k in ids:
-            _assert_contact_is(d.contact[k], p.contact.surface)
+            _assert_contact_is(d.contact[k], p.contact.wall)
     # an object resting on the table and touched by a fingertip: the object's parameters, both contacts
     hand = Hand(scene="table", fingers=("index",), seed=0)
     m, d = hand.model, hand.data

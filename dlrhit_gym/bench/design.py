@@ -23,6 +23,8 @@ STIFFNESS_QUICK = (200.0, 500.0, 1500.0)
 DAMPING_QUICK = (0.3, 0.7, 1.5)
 INERTIA_QUICK = (1.0, 0.2, 0.1)
 RATES_QUICK = (5000.0, 1000.0, 500.0)
+LATENCY = 1  # ticks of the latency group: the stability grid again with this latency ...
+LATENCY_RATES = (5000.0, 2500.0)  # ... at these rates (full sweep; the quick one: 5 kHz)
 SEEDS_QUICK = (0,)
 
 
@@ -37,6 +39,7 @@ class RunConfig:
     observer: str = "ekf"
     sensor_noise: float = 1.0  # × nominal encoder resolution and torque noise; 0: perfect sensors
     control_hz: float = 5000.0
+    latency_ticks: int = 0  # control ticks from sensing to actuation (params.sensors.latency_ticks)
     seed: int = 0
 
 
@@ -70,7 +73,9 @@ def design(quick: bool = False, seeds: Sequence[int] | None = None) -> tuple[lis
     * ``grid``: K × ξ at nominal settings, every seed;
     * ``oat``: at every K with nominal ξ, one factor varied (B_θ/B, compensation off, FD observer, sensor
       noise, control rate), every seed;
-    * ``stability``: K × ξ × B_θ/B × control rate, first seed.
+    * ``stability``: K × ξ × B_θ/B × control rate, first seed;
+    * ``latency``: K × ξ × B_θ/B at :data:`LATENCY_RATES` with :data:`LATENCY` ticks of sensing-to-actuation
+      latency, first seed (what one tick does to the stability map).
     """
     ks = STIFFNESS_QUICK if quick else STIFFNESS_FULL
     xis = DAMPING_QUICK if quick else DAMPING_FULL
@@ -108,4 +113,12 @@ def design(quick: bool = False, seeds: Sequence[int] | None = None) -> tuple[lis
                         ),
                         "stability",
                     )
+    for r in rs:
+        for hz in LATENCY_RATES[:1] if quick else LATENCY_RATES:
+            for k in ks:
+                for xi in xis:
+                    cfg = dataclasses.replace(
+                        base, stiffness=k, damping_ratio=xi, inertia_scale=r, control_hz=hz, latency_ticks=LATENCY
+                    )
+                    add(dataclasses.replace(cfg, seed=seeds[0]), "latency")
     return list(groups), {c: " ".join(g) for c, g in groups.items()}

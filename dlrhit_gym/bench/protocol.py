@@ -51,12 +51,13 @@ def make_hand(cfg: RunConfig) -> Hand:
     p = HandParams()
     s = p.sensors
     if cfg.sensor_noise == 0:
-        sensors = dataclasses.replace(s, perfect=True)
+        sensors = dataclasses.replace(s, perfect=True, latency_ticks=cfg.latency_ticks)
     else:
         sensors = dataclasses.replace(
             s,
             encoder_resolution=s.encoder_resolution * cfg.sensor_noise,
             torque_noise=s.torque_noise * cfg.sensor_noise,
+            latency_ticks=cfg.latency_ticks,
         )
     controller = dataclasses.replace(
         p.controller, stiffness=cfg.stiffness, damping_ratio=cfg.damping_ratio, inertia_scale=cfg.inertia_scale

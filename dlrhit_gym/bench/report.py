@@ -36,7 +36,7 @@ def write_csv(rows: Iterable[dict], path: Path, columns: Sequence[str] = COLUMNS
 
 def read_csv(path: Path) -> list[dict]:
     """Rows of a ``gains.csv`` with numbers, booleans and NaN restored."""
-    ints = {"friction_compensation", "unstable", "torque_saturated", "seed"}
+    ints = {"friction_compensation", "unstable", "torque_saturated", "seed", "latency_ticks"}
     text = {"observer", "unstable_reason", "groups"}
     out = []
     with open(path, newline="") as fh:
@@ -46,7 +46,7 @@ def read_csv(path: Path) -> list[dict]:
                 if k in text:
                     row[k] = v
                 elif k in ints:
-                    row[k] = int(v) if k == "seed" else bool(int(v))
+                    row[k] = int(v) if k in ("seed", "latency_ticks") else bool(int(v))
                 else:
                     row[k] = float(v) if v != "" else math.nan
             out.append(row)
@@ -78,12 +78,15 @@ def aggregate(rows: Sequence[dict]) -> dict[tuple, dict]:
     return out
 
 
-def stability_map(rows: Sequence[dict]) -> dict[tuple[float, float], tuple[str, ...]]:
+def stability_map(rows: Sequence[dict], latency: int = 0) -> dict[tuple[float, float], tuple[str, ...]]:
     """The measured stability map: for each (B_θ/B, control rate) one string per ξ (ascending) with one
     character per K_x (ascending), ``x`` unstable (any seed) and ``.`` stable — over the K_x and ξ of the
-    ``stability`` group, at nominal compensation, observer and sensor noise.  The format of
+    ``stability`` group (``latency`` > 0: of the ``latency`` group), at nominal compensation, observer and
+    sensor noise and ``latency`` ticks of sensing-to-actuation latency.  The format of
     :data:`dlrhit_gym.stability.UNSTABLE`."""
-    sel = [r for r in rows if "stability" in r.get("groups", "")]
+    rows = [r for r in rows if r.get("latency_ticks", 0) == latency]
+    group = "latency" if latency else "stability"
+    sel = [r for r in rows if group in r.get("groups", "")]
     ks = sorted({r["stiffness"] for r in sel})
     xis = sorted({r["damping_ratio"] for r in sel})
     bad: dict[tuple, bool] = {}
@@ -296,6 +299,8 @@ def _variants(agg: dict[tuple, dict]) -> list[tuple[str, list[dict]]]:
     for h in sorted({a["control_hz"] for a in vals}, reverse=True):
         if h != NOMINAL.control_hz:
             changes.append((f"{h:g} Hz", {"control_hz": h}))
+    for t in sorted({a["latency_ticks"] for a in vals} - {NOMINAL.latency_ticks}):
+        changes.append((f"{t} tick(s) latency", {"latency_ticks": t}))
     for label, ch in changes:
         sel = [a for a in vals if a["damping_ratio"] == xi and _nominal_like(a, **ch)]
         if sel:
@@ -339,6 +344,42 @@ def _recommendations(agg: dict[tuple, dict], stab: dict, protocol: Protocol) -> 
         if n_bad:
             lines.append(f"- B_θ/B = {r:g} at {hz:g} Hz: {n_bad} of {sum(len(row) for row in grid)} (K, ξ) unstable")
     return lines
+
+
+def _latency_section(rows: Sequence[dict], stab: dict, sks: list, sxis: list) -> list[str]:
+    """Markdown: the stability map of the ``latency`` group beside the one without latency."""
+    lat = sorted({r.get("latency_ticks", 0) for r in rows if "latency" in r.get("groups", "").split()})
+    if not lat:
+        return []
+    ticks = lat[0]
+    with_lat = stability_map(rows, latency=ticks)
+    md = ["", f"## {ticks} tick(s) of sensing-to-actuation latency", ""]
+    md.append(
+        f"The stability map again with `params.sensors.latency_ticks = {ticks}` (the torque computed from the "
+        "readings of tick k acts from tick k + latency on); `X` unstable only with the latency, `x` unstable "
+        "with and without it, `o` unstable only without it."
+    )
+    md += ["", "```", "K_x [N/m]:        " + " ".join(f"{k:g}" for k in sks)]
+    summary = []
+    for (r, hz), grid in sorted(with_lat.items(), key=lambda kv: (-kv[0][0], -kv[0][1])):
+        base = stab.get((r, hz))
+        md.append(f"B_θ/B = {r:g}, {hz:g} Hz")
+        new = lost = 0
+        for i, (xi, row) in enumerate(zip(sxis, grid, strict=True)):
+            cells = []
+            for j, c in enumerate(row):
+                b = base[i][j] if base else "."
+                cells.append({("x", "x"): "x", ("x", "."): "X", (".", "x"): "o"}.get((c, b), "."))
+                new += (c, b) == ("x", ".")
+                lost += (c, b) == (".", "x")
+            md.append(f"  ξ = {xi:<4g}  {''.join(cells)}")
+        n_bad = sum(row.count("x") for row in grid)
+        summary.append(
+            f"- B_θ/B = {r:g} at {hz:g} Hz: {n_bad} of {sum(len(row) for row in grid)} (K, ξ) unstable with the "
+            f"latency, {new} of them stable without it ({lost} the other way)"
+        )
+    md.append("```")
+    return md + [""] + summary
 
 
 def report(out: Path, rows: Sequence[dict], meta: dict, protocol: Protocol = PROTOCOL, plots: bool = True) -> str:
@@ -409,6 +450,7 @@ def report(out: Path, rows: Sequence[dict], meta: dict, protocol: Protocol = PRO
         md += [f"  ξ = {xi:<4g}  {row}" for xi, row in zip(sxis, grid, strict=True)]
     md.append("```")
     md += ["", "The same map as `dlrhit_gym/stability.py` holds it:", "", "```python", unstable_literal(stab), "```"]
+    md += _latency_section(rows, stab, sks, sxis)
     reasons = sorted({a["unstable_reason"].split(":")[0] for a in agg.values() if a["unstable"]})
     if reasons:
         md += ["", "Kinds of instability seen: " + "; ".join(reasons) + "."]

@@ -3,7 +3,8 @@
 
 The two are timed in alternation (sync, native, sync, ...) over the same seeded random actions, autoresets
 included, and each keeps its best repeat: on a shared (virtual) machine the second core is not always
-there, and alternating lets both modes meet the same conditions.
+there, and alternating lets both modes meet the same conditions.  Beside them, the machine's own ceiling
+(:func:`thread_ceiling`): two threads of compiled bare physics (no Python, no hand-off) against one.
 
     python benchmarks/vector_throughput.py [--tasks DLRHit/FingerReach-v0 ...] [--steps 200] [--envs 1 2 4]
 """
@@ -13,11 +14,14 @@ from __future__ import annotations
 import argparse
 import os
 import time
+from concurrent.futures import ThreadPoolExecutor
 
 import gymnasium as gym
 import numpy as np
 
 import dlrhit_gym.envs  # noqa: F401  (registers the tasks)
+
+from .bare import BareReplay
 
 MODES = {"sync": "sync", "native": "vector_entry_point"}
 TASKS = ["DLRHit/FingerReach-v0", "DLRHit/FingerPress-v0", "DLRHit/HandReach-v0"]
@@ -44,6 +48,41 @@ def vector_steps_per_second(env_id: str, num_envs: int, steps: int, repeats: int
     return best
 
 
+def thread_ceiling(env_id: str, steps: int, repeats: int = 5) -> float:
+    """The speed-up of two threads over one on this machine for ``env_id``'s physics alone: ``steps`` env
+    steps of random actions recorded, then replayed through compiled ``mj_step`` (:class:`BareReplay`, GIL
+    released) twice in a row and twice at once on two threads, alternating; best of ``repeats`` each.
+    Parallel work in Python's threads can gain no more than this."""
+    env = gym.make(env_id, disable_env_checker=True)
+    env.reset(seed=0)
+    hand = env.unwrapped.hand
+    rng = np.random.default_rng(0)
+    with hand.recording() as records:
+        for _ in range(steps):
+            env.step(rng.uniform(-1, 1, env.action_space.shape).astype(np.float32))
+    replays = [BareReplay(hand.model, hand.index.actuator, hand.n_sub) for _ in range(2)]
+    torques = [replays[0].torques(r) for r in records]
+    env.close()
+
+    def replay_all(replay: BareReplay) -> None:
+        for record, tau in zip(records, torques, strict=True):
+            replay.seconds(record, tau)
+
+    serial = parallel = float("inf")
+    with ThreadPoolExecutor(1) as pool:
+        for _ in range(repeats):
+            t0 = time.perf_counter()
+            replay_all(replays[0])
+            replay_all(replays[1])
+            serial = min(serial, time.perf_counter() - t0)
+            t0 = time.perf_counter()
+            other = pool.submit(replay_all, replays[1])
+            replay_all(replays[0])
+            other.result()
+            parallel = min(parallel, time.perf_counter() - t0)
+    return serial / parallel
+
+
 def main(argv: list[str] | None = None) -> list[dict]:
     ap = argparse.ArgumentParser(prog="python benchmarks/vector_throughput.py", description=__doc__.splitlines()[0])
     ap.add_argument("--tasks", nargs="+", default=TASKS)
@@ -53,12 +92,15 @@ def main(argv: list[str] | None = None) -> list[dict]:
     args = ap.parse_args(argv)
     rows = []
     print(f"{os.cpu_count()} CPUs")
-    print(f"| {'task':<24} | {'N':>2} | {'sync steps/s':>12} | {'native steps/s':>14} | {'speed-up':>8} |")
-    print(f"|{'-' * 26}|{'-' * 4}|{'-' * 14}|{'-' * 16}|{'-' * 10}|")
+    head = f"| {'task':<24} | {'N':>2} | {'sync steps/s':>12} | {'native steps/s':>14} | {'speed-up':>8} |"
+    print(head + " 2-thread ceiling (bare physics) |")
+    print(f"|{'-' * 26}|{'-' * 4}|{'-' * 14}|{'-' * 16}|{'-' * 10}|{'-' * 33}|")
     for env_id in args.tasks:
+        ceiling = thread_ceiling(env_id, args.steps // 2, args.repeats)
         for n in args.envs:
             best = vector_steps_per_second(env_id, n, args.steps, args.repeats)
             sync, native = best["sync"], best["native"]
-            rows.append({"task": env_id, "num_envs": n, "sync": sync, "native": native, "speedup": native / sync})
-            print(f"| {env_id:<24} | {n:>2} | {sync:12.0f} | {native:14.0f} | {native / sync:8.2f} |")
+            row = {"task": env_id, "num_envs": n, "sync": sync, "native": native, "speedup": native / sync}
+            rows.append({**row, "thread_ceiling": ceiling})
+            print(f"| {env_id:<24} | {n:>2} | {sync:12.0f} | {native:14.0f} | {native / sync:8.2f} | {ceiling:31.2f} |")
     return rows

@@ -29,7 +29,7 @@ import importlib
 from gymnasium.envs.registration import register, registry
 
 from .base import CONTROLS, IMPEDANCE_MODES, POLICY_HZ, TARGET_MODES, DLRHitEnv
-from .randomization import RANDOMIZATION
+from .randomization import RANDOMIZATION, SENSOR_RANDOMIZATION
 from .vector import DLRHitVectorEnv, vector_entry_point
 
 _TASKS: dict[str, tuple[str, dict]] = {
@@ -66,4 +66,13 @@ def _register() -> None:
 
 _register()
 
-__all__ = ["CONTROLS", "ENV_IDS", "IMPEDANCE_MODES", "RANDOMIZATION", "TARGET_MODES", "DLRHitEnv", "DLRHitVectorEnv"]
+__all__ = [
+    "CONTROLS",
+    "ENV_IDS",
+    "IMPEDANCE_MODES",
+    "RANDOMIZATION",
+    "SENSOR_RANDOMIZATION",
+    "TARGET_MODES",
+    "DLRHitEnv",
+    "DLRHitVectorEnv",
+]

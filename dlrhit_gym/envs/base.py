@@ -55,7 +55,9 @@ force-band checks.
 
 Domain randomisation (``randomize=True``) draws per episode the plant's transmission stiffness, motor
 Coulomb and viscous friction, link masses and inertias, torque-sensor noise and contact friction within
-:data:`RANDOMIZATION` (all ranges are estimates); the controller keeps its nominal model, as on a robot.
+:data:`RANDOMIZATION`, and each torque sensor's gain error and offset and the sensing-to-actuation latency
+(0 or 1 tick) within :data:`SENSOR_RANDOMIZATION` (all ranges are estimates); the controller keeps its
+nominal model, as on a robot.
 
 ``info`` on every step: ``tip_pos`` (TRUE, (n,3) m), ``tip_force`` (TRUE contact force, (n,3) N), ``x_d``
 ((n,3) m, commanded), ``stiffness`` ((n,3) diagonal N/m), ``damping_ratio`` ((n,3)), ``is_success``, the
@@ -88,6 +90,7 @@ from .rendering import SceneRenderer
 
 IMPEDANCE_MODES = ("fixed", "variable_kp", "variable")
 TARGET_MODES = ("delta", "absolute")
+TARGET_INTERPOLATIONS = ("step", "linear")
 POLICY_HZ = 25.0  # env steps per simulated second by default
 RENDER_MODES = ("human", "rgb_array")
 
@@ -110,6 +113,9 @@ class DLRHitEnv(gym.Env):
     control : "impedance" (default) | "joint_position" | "motor_torque"
     impedance_mode : "fixed" (x_d only) | "variable_kp" (+ stiffness) | "variable" (+ damping ratio)
     target_mode : "delta" (default) | "absolute"
+    target_interpolation : "step" (x_d jumps to each action's target) | "linear" (x_d moves there linearly
+        over the env step, as robosuite's linear interpolator; :meth:`Hand.set_target` ``ramp``); default:
+        the task's (``default_target_interpolation``: "linear" for FingerSlide, "step" otherwise).
     policy_hz : env steps per simulated second (default 25); must divide ``control_hz``.
     control_hz : controller rate (default ``params.controller.control_hz``, 5000 Hz, the paper's 200 µs
         cycle); must divide 5000.
@@ -152,6 +158,7 @@ class DLRHitEnv(gym.Env):
     episode_seconds: float = 2.0
     default_stiffness: float = 500.0
     force_sample_hz: float = 0.0  # > 0: sample true contact forces this often within a step (peak checks)
+    default_target_interpolation: str = "step"  # of target_interpolation (TARGET_INTERPOLATIONS)
     camera_config: dict = {"lookat": (0.14, 0.03, 0.13), "distance": 0.3, "azimuth": 120.0, "elevation": -20.0}
 
     def __init__(
@@ -159,6 +166,7 @@ class DLRHitEnv(gym.Env):
         control: str = "impedance",
         impedance_mode: str = "fixed",
         target_mode: str = "delta",
+        target_interpolation: str | None = None,
         policy_hz: float = POLICY_HZ,
         control_hz: float | None = None,
         friction_compensation: bool = True,
@@ -194,6 +202,10 @@ class DLRHitEnv(gym.Env):
         check_choice("control", control, CONTROLS)
         check_choice("impedance_mode", impedance_mode, IMPEDANCE_MODES)
         check_choice("target_mode", target_mode, TARGET_MODES)
+        if target_interpolation is None:
+            target_interpolation = self.default_target_interpolation
+        check_choice("target_interpolation", target_interpolation, TARGET_INTERPOLATIONS)
+        self.target_interpolation = target_interpolation
         if render_mode is not None:
             check_choice("render_mode", render_mode, RENDER_MODES)
         check_choice("observer", observer, ("ekf", "fd"))
@@ -425,12 +437,18 @@ class DLRHitEnv(gym.Env):
         self._randomizer.restore()
         params = self._nominal_params
         self.randomization = {}
+        self.hand.set_torque_sensor_errors()  # those of params.sensors, unless drawn below
         if self.randomize:
-            self.randomization = self._randomizer.randomize(rng)
+            r = self.randomization = self._randomizer.randomize(rng)
             s = params.sensors
-            params = dataclasses.replace(
-                params,
-                sensors=dataclasses.replace(s, torque_noise=s.torque_noise * self.randomization["torque_noise"][0]),
+            sensors = dataclasses.replace(
+                s,
+                torque_noise=s.torque_noise * r["torque_noise"][0],
+                latency_ticks=s.latency_ticks + int(r["latency_ticks"][0]),
+            )
+            params = dataclasses.replace(params, sensors=sensors)
+            self.hand.set_torque_sensor_errors(
+                s.torque_gain_error + r["torque_gain_error"], s.torque_offset + r["torque_offset"]
             )
         self.hand.params = params
         hand_seed = int(rng.integers(2**63 - 1))

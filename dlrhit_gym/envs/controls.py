@@ -43,8 +43,9 @@ class ImpedanceControl:
     def apply(self, a: np.ndarray) -> None:
         env, h = self.env, self.env.hand
         env._x_d = env.target_from_action(a[:, :3])
+        ramp = env.dt if env.target_interpolation == "linear" else 0.0
         if env.impedance_mode == "fixed":  # K and ξ stay as set at reset (skips the SPD check)
-            h.set_target(env._x_d)
+            h.set_target(env._x_d, ramp=ramp)
             return
         env._K = env.stiffness_from_action(a[:, 3:6])
         self._k_action = env.stiffness_to_action(env._K)
@@ -52,7 +53,7 @@ class ImpedanceControl:
             env._xi = env.damping_from_action(a[:, 6:9])
         with warnings.catch_warnings():  # a policy explores the whole gain box (stability.check_gain_ranges)
             warnings.simplefilter("ignore", StabilityWarning)
-            h.set_target(env._x_d, stiffness=env._K, damping_ratio=env._xi)
+            h.set_target(env._x_d, stiffness=env._K, damping_ratio=env._xi, ramp=ramp)
 
     def command_obs(self) -> np.ndarray:
         env = self.env

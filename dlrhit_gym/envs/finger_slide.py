@@ -20,6 +20,9 @@ class FingerSlideEnv(DLRHitEnv):
     palm the curled finger loses its sideways authority: the abduction axis passes 2 cm from the tip).  The finger
     starts 8 mm above the start point.  The goal point lies on the table (it tells the policy the table
     height, as a vision system would).  The other objects of the table scene are parked out of the way.
+    The table is rigid and smooth (μ = 0.15, ``contact_friction``); by default x_d moves linearly over each
+    step (``target_interpolation="linear"``): on a rigid table both matter — a fingertip dragged at 2 N
+    chatters above μ ≈ 0.25, and a 25 Hz step of x_d jolts it from stick to slip at every step.
 
     ========================  =============================================================================
     fingers                   ("index",); scene "table"
@@ -59,7 +62,10 @@ class FingerSlideEnv(DLRHitEnv):
     stroke_centre_y = (0.036, 0.044)
     max_turn = np.deg2rad(8.0)
     hover = 0.008  # m above the start point at reset
-    contact_friction = 0.5  # sliding friction of the table (it sets the contact's: HandParams.contact)
+    # sliding friction of the table (it sets the contact's: HandParams.contact): a smooth (lacquered, glass)
+    # surface [E].  The rigid table makes the finger chatter above μ ≈ 0.25 (see ContactParams)
+    contact_friction = 0.15
+    default_target_interpolation = "linear"  # x_d ramps over each step: a 25 Hz step of x_d is a stick-slip jolt
     parameters = {
         "target_force_value": "normal force F* to hold [N]",
         "force_tolerance": "the force band ±[N]",

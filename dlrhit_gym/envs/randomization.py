@@ -1,7 +1,8 @@
 """Domain randomisation (``randomize=True``): per episode the task's nominal model is restored, then the
 plant's transmission stiffness, motor friction, link masses and contact friction are scaled and the
-torque-sensor noise factor drawn, within :data:`RANDOMIZATION`.  The controller keeps its nominal model, as
-on a real robot."""
+torque-sensor noise factor drawn, within :data:`RANDOMIZATION`, and the torque sensors' gain errors and
+offsets and the sensing-to-actuation latency within :data:`SENSOR_RANDOMIZATION`.  The controller keeps
+its nominal model, as on a real robot."""
 
 from __future__ import annotations
 
@@ -19,6 +20,14 @@ RANDOMIZATION: dict[str, tuple[float, float]] = {
     "torque_noise": (0.5, 2.0),  # standard deviation of the joint torque sensors
     "contact_friction": (0.7, 1.3),  # sliding friction of fingertips, surface and objects
 }
+SENSOR_RANDOMIZATION: dict[str, tuple[float, float]] = {
+    "torque_gain_error": (-0.03, 0.03),  # relative gain error of each torque sensor (strain-gauge calibration)
+    "torque_offset": (-0.005, 0.005),  # N·m, bias of each torque sensor (2.5 σ of its noise; a drift of 0.4 %
+    # of the 1.2 N·m range)
+    "latency_ticks": (0, 1),  # control ticks from sensing to actuation, an integer drawn from the range
+}
+"""Sensor errors of ``randomize=True`` [E], drawn per episode (per sensor for gain and offset), additive: the
+nominal values are those of ``params.sensors``."""
 
 MODEL_FIELDS = (
     "tendon_stiffness",
@@ -72,4 +81,9 @@ class ModelRandomizer:
         draw["contact_friction"] = rng.uniform(*R["contact_friction"], size=1)
         m.geom_friction[self._friction_geoms, 0] *= draw["contact_friction"][0]
         draw["torque_noise"] = rng.uniform(*R["torque_noise"], size=1)
+        S = SENSOR_RANDOMIZATION
+        draw["torque_gain_error"] = rng.uniform(*S["torque_gain_error"], size=ix.motor_dof.shape)
+        draw["torque_offset"] = rng.uniform(*S["torque_offset"], size=ix.motor_dof.shape)
+        lo, hi = S["latency_ticks"]
+        draw["latency_ticks"] = rng.integers(lo, hi + 1, size=1)
         return draw
