@@ -5,6 +5,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+import numpy as np
+
 from .training import ALGOS, TASKS, task_name
 
 TASK_HELP = f"{', '.join(TASKS)}, or its Gymnasium id DLRHit/<task>-v0 (dlrhit_gym:DLRHit/<task>-v0 too)"
@@ -23,6 +25,7 @@ examples:
   dlrhit-gym evaluate FingerReach --policy run/model.zip --episodes 20
   dlrhit-gym evaluate FingerPress --baseline --video press.gif   the shipped policy, first episode filmed
   dlrhit-gym evaluate HandGrasp --scripted --episodes 5 --json
+  dlrhit-gym collect FingerPress --episodes 20 --out datasets   scripted demonstrations as a Minari dataset
   dlrhit-gym bench gains --quick --out out/gains        controller-gain sweep (`dlrhit-gym bench gains --help`)
 
 tasks: {", ".join(TASKS)} (or their ids DLRHit/<task>-v0)
@@ -135,6 +138,17 @@ def _parser() -> tuple[argparse.ArgumentParser, dict[str, argparse.ArgumentParse
     tp.add_argument(
         "--eval-episodes", type=_positive, default=None, metavar="N", help="episodes per evaluation (default: config)"
     )
+    tp.add_argument(
+        "--demos",
+        default=None,
+        metavar="scripted|DATASET_ID",
+        help="SAC with demonstrations: episodes of the scripted controller, or a Minari dataset of "
+        "`dlrhit-gym collect` (under MINARI_DATASETS_PATH); half of every batch from them, a cloned warm "
+        "start and an annealed cloning term (the config's [demos] table)",
+    )
+    tp.add_argument(
+        "--demo-episodes", type=_positive, default=None, metavar="N", help="scripted episodes (default: 20)"
+    )
     _add_threads(tp)
     tp.add_argument("--no-progress", action="store_true", help="no progress bar (e.g. for log files)")
 
@@ -169,6 +183,27 @@ def _parser() -> tuple[argparse.ArgumentParser, dict[str, argparse.ArgumentParse
     ep.add_argument("--json", action="store_true", help="print the result as one JSON object on the last line")
     _add_threads(ep)
 
+    cp = sub.add_parser(
+        "collect",
+        help="record a policy's episodes as a Minari dataset (needs the data extra)",
+        description="Run a policy for --episodes episodes (seeds --seed, --seed + 1, …) and write them as the "
+        "Minari dataset dlrhit/<task-in-kebab-case>/<policy>-v0 under --out (the datasets root; "
+        "minari.load_dataset(id) finds it with MINARI_DATASETS_PATH=OUT), with the task's numeric infos "
+        "(is_success among them) and the env's spec (dataset.recover_environment()). Needs the data extra: "
+        "pip install 'dlrhit-gym[data]'; --policy baseline or PATH also the rl extra.",
+    )
+    _add_task(cp)
+    cp.add_argument(
+        "--policy",
+        default="scripted",
+        metavar="scripted|baseline|PATH",
+        help="the hand-written controller (default), the shipped trained policy, or a saved SB3 model",
+    )
+    cp.add_argument("--episodes", type=_positive, default=20, help="number of episodes (default: 20)")
+    cp.add_argument("--seed", type=int, default=0, help="seed of the first episode; episode i uses SEED + i")
+    cp.add_argument("--out", type=Path, default=Path("datasets"), help="Minari datasets root (default: ./datasets)")
+    cp.add_argument("--no-progress", action="store_true", help="no progress bar")
+
     bp = sub.add_parser(
         "bench",
         help="benchmarks: gains (controller-gain sweep) or throughput (tick and env-step timing)",
@@ -186,7 +221,7 @@ def _parser() -> tuple[argparse.ArgumentParser, dict[str, argparse.ArgumentParse
     bp.add_argument("which", choices=("gains", "throughput"), metavar="BENCHMARK", help="gains or throughput")
     rest = bp.add_argument("rest", nargs=argparse.REMAINDER, help=argparse.SUPPRESS)  # the benchmark's options
     rest.required = False  # (Python 3.11 marks it required, and names it in the error of a bare `bench`)
-    return ap, {"reproduce": rp, "identify": ip, "train": tp, "evaluate": ep, "bench": bp}
+    return ap, {"reproduce": rp, "identify": ip, "train": tp, "evaluate": ep, "collect": cp, "bench": bp}
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -229,8 +264,19 @@ def _run(args: argparse.Namespace) -> int:
             progress_bar=not args.no_progress,
             threads=args.threads,
             verbose=True,
+            demos=args.demos,
+            demo_episodes=args.demo_episodes,
         )
         print(format_training_summary(training_summary(out), out))
+    elif args.command == "collect":
+        from .datasets import collect
+
+        d = collect(args.task, args.policy, args.episodes, args.seed, args.out, progress=not args.no_progress)
+        success = np.mean([ep.infos["is_success"][-1] for ep in d.iterate_episodes()])
+        print(
+            f"{d.spec.dataset_id}: {d.total_episodes} episodes, {d.total_steps} steps, success {success:.0%}, "
+            f"in {args.out} (minari.load_dataset with MINARI_DATASETS_PATH={args.out})"
+        )
     elif args.command == "evaluate":
         from .evaluation import evaluate, print_evaluation
 

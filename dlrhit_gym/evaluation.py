@@ -144,6 +144,50 @@ def _episode_metrics(infos: list[dict]) -> dict[str, float]:
     return out
 
 
+class Actor:
+    """A policy as a callable ``obs → action`` with ``reset()`` at each episode's start; ``normalization``:
+    the observation statistics file a trained policy uses (None: none, or a scripted policy)."""
+
+    def __init__(self, act, reset=None, normalization: Path | None = None):
+        self._act, self._reset, self.normalization = act, reset, normalization
+
+    def __call__(self, obs):
+        return self._act(obs)
+
+    def reset(self) -> None:
+        if self._reset is not None:
+            self._reset()
+
+
+def make_actor(task: str, env: gym.Env, policy: Path | None, env_kwargs: dict) -> Actor:
+    """The scripted controller of ``task`` (``policy`` None) or the saved SB3 model ``policy`` (SAC or PPO,
+    checked against ``env``'s spaces, with its observation normalisation), acting deterministically."""
+    if policy is None:
+        from .envs.scripted import scripted_policy
+
+        scripted = scripted_policy(env)
+        return Actor(scripted, scripted.reset)
+    from stable_baselines3.common.base_class import BaseAlgorithm
+    from stable_baselines3.common.save_util import load_from_zip_file
+
+    try:
+        data, _, _ = load_from_zip_file(policy, device="cpu")
+    except Exception as e:  # not a zip, or not SB3's
+        raise ValueError(f"policy {policy} is not a saved Stable-Baselines3 model ({type(e).__name__}: {e})") from e
+    if not isinstance(data, dict):
+        raise ValueError(f"policy {policy} is not a saved Stable-Baselines3 model")
+    # the saved hyperparameters tell the algorithm: SAC has an entropy target, PPO a clip range
+    algo = "sac" if "target_entropy" in data else "ppo" if "clip_range" in data else None
+    if algo is None:
+        raise ValueError(f"policy {policy} is not a SAC or PPO model")
+    check_policy_spaces(policy, data.get("observation_space"), data.get("action_space"), env, task, env_kwargs)
+    # HER's buffer needs the env; verbose 0: no "Wrapping the env ..." lines from models saved verbose
+    model: BaseAlgorithm = _algo_class(algo).load(policy, env=env, device="cpu", custom_objects={"verbose": 0})
+    norm_file = _normalization_file(policy, task)
+    norm = _load_normalization(norm_file, env)
+    return Actor(lambda obs: model.predict(norm(obs), deterministic=True)[0], None, norm_file)
+
+
 def evaluate(
     task: str,
     policy: Path | str | None = None,
@@ -182,40 +226,11 @@ def evaluate(
         set_threads(threads)
     kwargs = {**load_config(task).get("env", {}), **(env_kwargs or {})}
     env = gym.make(env_id(task), render_mode="rgb_array" if video else None, **kwargs)
-    norm_file = None
-    if scripted:
-        from .envs.scripted import scripted_policy
-
-        act = scripted_policy(env)
-    else:
-        from stable_baselines3.common.base_class import BaseAlgorithm
-        from stable_baselines3.common.save_util import load_from_zip_file
-
-        try:
-            data, _, _ = load_from_zip_file(path, device="cpu")
-        except Exception as e:  # not a zip, or not SB3's
-            raise ValueError(f"policy {path} is not a saved Stable-Baselines3 model ({type(e).__name__}: {e})") from e
-        if not isinstance(data, dict):
-            raise ValueError(f"policy {path} is not a saved Stable-Baselines3 model")
-        # the saved hyperparameters tell the algorithm: SAC has an entropy target, PPO a clip range
-        algo = "sac" if "target_entropy" in data else "ppo" if "clip_range" in data else None
-        if algo is None:
-            raise ValueError(f"policy {path} is not a SAC or PPO model")
-        check_policy_spaces(path, data.get("observation_space"), data.get("action_space"), env, task, kwargs)
-        # HER's buffer needs the env; verbose 0: no "Wrapping the env ..." lines from models saved verbose
-        model: BaseAlgorithm = _algo_class(algo).load(path, env=env, device="cpu", custom_objects={"verbose": 0})
-
-        norm_file = _normalization_file(path, task)
-        norm = _load_normalization(norm_file, env)
-
-        def act(obs):
-            return model.predict(norm(obs), deterministic=True)[0]
-
+    act = make_actor(task, env, path, kwargs)
     returns, successes, metrics, frames = [], [], [], []
     for ep in range(episodes):
         obs, info = env.reset(seed=seed + ep)
-        if scripted:
-            act.reset()
+        act.reset()
         done, total, infos, work = False, 0.0, [], 0.0
         hand = env.unwrapped.hand
         theta = hand.motor_positions()
@@ -249,7 +264,7 @@ def evaluate(
         "metrics": {k: float(np.mean([m[k] for m in metrics if k in m])) for k in keys},
     }
     if not scripted:
-        result["normalization"] = str(norm_file) if norm_file else None
+        result["normalization"] = str(act.normalization) if act.normalization else None
     if video:
         write_video(video, frames, fps=env.metadata.get("render_fps", 25))
         result["video"] = str(video)

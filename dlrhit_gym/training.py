@@ -241,6 +241,8 @@ def train(
     algo_kwargs: dict | None = None,
     threads: int | None = 1,
     verbose: bool = False,
+    demos: str | None = None,
+    demo_episodes: int | None = None,
 ) -> Path:
     """Train ``algo`` on ``task`` with the shipped hyperparameters (``algo_kwargs`` overrides some);
     returns the output directory (its ``summary.json`` holds the final evaluation, see
@@ -250,7 +252,9 @@ def train(
     the evaluations on ``eval_episodes`` episodes (default: the config's); the run also evaluates at its
     end.  ``threads`` sets torch's thread count (``None``: torch's default).  PPO's ``n_steps`` and
     ``batch_size`` are fitted to ``steps`` (:func:`ppo_rollout`).  ``verbose`` prints the plan and any
-    adjustment."""
+    adjustment.  ``demos`` ("scripted": ``demo_episodes`` episodes of the scripted controller, seeds 20 000 +
+    ``seed`` on; or a Minari dataset id) trains SAC with demonstrations (:mod:`dlrhit_gym.demos`, settings
+    from the config's ``[demos]`` table)."""
     task = task_name(task)
     if algo not in ALGOS:
         raise ValueError(f"algo must be one of {ALGOS}, got {algo!r}")
@@ -317,8 +321,32 @@ def train(
     if algo == "sac" and "her" in cfg:
         hyper["replay_buffer_class"] = HerReplayBuffer
         hyper["replay_buffer_kwargs"] = dict(cfg["her"])
+    demo = _demonstrations(task, algo, cfg, demos, demo_episodes, seed, kwargs, env) if demos else None
+    if demo is not None:
+        from .demos import DemoReplayBuffer
+
+        hyper["replay_buffer_class"] = DemoReplayBuffer
+        hyper["replay_buffer_kwargs"] = {"demonstrations": demo["data"], "demo_fraction": demo["fraction"]}
     policy = "MultiInputPolicy" if isinstance(env.observation_space, gym.spaces.Dict) else "MlpPolicy"
     model = cls(policy, env, seed=seed, verbose=0, tensorboard_log=str(out / "tb"), device="cpu", **hyper)
+    demo_summary = None
+    if demo is not None:
+        from .demos import add_behaviour_cloning, warm_start
+
+        batch = int(hyper.get("batch_size", 256))
+        before, after = warm_start(model, int(demo["warm_start_steps"]), batch)
+        add_behaviour_cloning(model, float(demo["weight"]), int(demo["anneal_fraction"] * steps), batch)
+        demo_summary = {
+            "source": demos,
+            "transitions": len(demo["data"]),
+            "success_of_demonstrations": demo["data"].successes,
+            "warm_start_action_mse": [before, after],
+            **{k: demo[k] for k in ("fraction", "warm_start_steps", "weight", "anneal_fraction")},
+        }
+        say(
+            f"demonstrations: {demos}, {len(demo['data'])} transitions (success {demo['data'].successes:.0%}); "
+            f"warm start: action MSE {before:.3f} → {after:.3f}"
+        )
     per_env = max(1, eval_every // n_envs)
     callbacks = _callbacks(eval_env, out, per_env, eval_episodes, max(per_env, steps // (MIN_EVALUATIONS * n_envs)))
     t0 = time.perf_counter()
@@ -346,10 +374,35 @@ def train(
         "threads": threads,
         "env_kwargs": kwargs,
         "notes": notes,
+        "demonstrations": demo_summary,
         "final_evaluation": _last_evaluation(out),
     }
     (out / "summary.json").write_text(json.dumps(summary, indent=2, default=str) + "\n")
     return out
+
+
+def _demonstrations(task, algo, cfg, source, episodes, seed, env_kwargs, env) -> dict:
+    """The demonstrations of ``source`` and the ``[demos]`` settings; the observation normaliser (if any)
+    starts from the demonstrations' statistics, so that the warm start fits the actor to what it will see."""
+    from .demos import dataset_demonstrations, scripted_demonstrations, settings
+
+    if algo != "sac" or "her" in cfg:
+        raise ValueError(f"demos need SAC without HER (every task but HandReach); got {algo} on {task}")
+    s = settings(cfg)
+    n = int(episodes if episodes is not None else s["episodes"])
+    if n < 1:
+        raise ValueError(f"demo_episodes must be >= 1, got {n}")
+    data = scripted_demonstrations(task, n, 20_000 + seed, env_kwargs) if source == "scripted" else None
+    if data is None:
+        data = dataset_demonstrations(source)
+    if data.observations.shape[1:] != env.observation_space.shape or data.actions.shape[1:] != env.action_space.shape:
+        raise ValueError(
+            f"demos {source!r} have observations {data.observations.shape[1:]} and actions {data.actions.shape[1:]}, "
+            f"the env of {task} {env.observation_space.shape} and {env.action_space.shape}"
+        )
+    if hasattr(env, "obs_rms"):
+        env.obs_rms.update(data.observations)
+    return {**s, "data": data}
 
 
 def _last_evaluation(out: Path) -> dict | None:

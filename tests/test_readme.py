@@ -47,7 +47,7 @@ def test_ci_lowest_constraints_are_the_lower_bounds():
     reqs = list(meta["dependencies"]) + [r for extra in meta["optional-dependencies"].values() for r in extra]
     bounds = {}
     for r in reqs:
-        m = re.match(r"([A-Za-z0-9_.-]+)\s*(?:>=|==)\s*([0-9][0-9.]*)", r)
+        m = re.match(r"([A-Za-z0-9_.-]+)(?:\[[^]]*\])?\s*(?:>=|==)\s*([0-9][0-9.]*)", r)  # extras allowed
         if m:
             bounds[m.group(1).lower().replace("_", "-")] = m.group(2)
     pins = {}

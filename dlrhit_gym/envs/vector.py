@@ -155,12 +155,17 @@ class DLRHitVectorEnv(gym.vector.VectorEnv):
             env.close()
 
 
-def vector_entry_point(env_id: str):
-    """The ``vector_entry_point`` of ``env_id`` for :func:`gymnasium.register` (``make_vec`` passes
-    ``num_envs`` and the spec's keyword arguments, ``max_episode_steps`` included)."""
+def vector_entry_point(env_id: str) -> str:
+    """The ``vector_entry_point`` of ``env_id`` for :func:`gymnasium.register`: ``"module:function"`` of a
+    module-level maker (``make_vec`` passes ``num_envs`` and the spec's keyword arguments,
+    ``max_episode_steps`` included).  A name, not the function: the env's spec stays JSON-serialisable,
+    which Minari's datasets and ``EnvSpec.to_json`` need."""
+    name = f"make_vector_{env_id.split('/')[-1].replace('-', '_')}"
+    if name not in globals():
 
-    def make(num_envs: int = 1, **kwargs) -> DLRHitVectorEnv:
-        return DLRHitVectorEnv(env_id, num_envs=num_envs, **kwargs)
+        def make(num_envs: int = 1, **kwargs) -> DLRHitVectorEnv:
+            return DLRHitVectorEnv(env_id, num_envs=num_envs, **kwargs)
 
-    make.__qualname__ = make.__name__ = f"make_vector_{env_id.split('/')[-1].replace('-', '_')}"
-    return make
+        make.__qualname__ = make.__name__ = name
+        globals()[name] = make
+    return f"{__name__}:{name}"

@@ -1,0 +1,183 @@
+"""Demonstrations in SAC's training (``dlrhit-gym train TASK --demos scripted|DATASET_ID``; needs the rl
+extra, a dataset also the data extra).
+
+Three parts, each optional through ``agents/configs/<task>.toml``'s ``[demos]`` table:
+
+* **symmetric sampling** (RLPD, Ball et al. 2023): the demonstrations stay in a buffer of their own, and a
+  fixed ``fraction`` of every batch comes from them (:class:`DemoReplayBuffer`);
+* a **cloned warm start**: before the first environment step the actor is fitted to the demonstrated actions
+  for ``warm_start_steps`` gradient steps (the observation normaliser first set from the demonstrations);
+* a **behaviour-cloning term** in the actor loss, ``weight`` · |tanh(μ(s)) − a|² on a demonstration batch,
+  annealed linearly to 0 over ``anneal_steps`` environment steps (as TD3+BC keeps the actor near the data).
+
+The demonstrations are episodes of the scripted controller, recorded on the spot (``--demos scripted``), or a
+Minari dataset of ``dlrhit-gym collect`` (``--demos dlrhit/finger-slide/scripted-v0``, found under
+``MINARI_DATASETS_PATH``).  Transitions ending an episode by the time limit bootstrap; only terminations end
+the return.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import gymnasium as gym
+import numpy as np
+import torch as th
+from stable_baselines3.common.buffers import ReplayBuffer
+
+DEFAULTS = {"episodes": 20, "fraction": 0.5, "warm_start_steps": 1000, "weight": 1.0, "anneal_fraction": 0.5}
+"""The ``[demos]`` settings of a config that leaves one out (``anneal_fraction``: of the run's steps)."""
+
+
+@dataclass(frozen=True)
+class Demonstrations:
+    """Transitions (N, ...) of demonstrated episodes: observations, next observations, actions in the env's
+    action space, rewards, and whether the transition ended the episode by termination."""
+
+    observations: np.ndarray
+    next_observations: np.ndarray
+    actions: np.ndarray
+    rewards: np.ndarray
+    terminations: np.ndarray
+    successes: float  # fraction of the episodes that succeeded
+
+    @classmethod
+    def from_episodes(cls, episodes: list[dict]) -> Demonstrations:
+        """From episodes as :func:`dlrhit_gym.datasets.record_episode` returns them (flat observations)."""
+        if not episodes:
+            raise ValueError("demonstrations need at least one episode")
+        if any(isinstance(ep["observations"], dict) for ep in episodes):
+            raise ValueError("demonstrations with Dict observations (HandReach) are not supported")
+        obs = [np.asarray(ep["observations"], np.float32) for ep in episodes]
+        return cls(
+            observations=np.concatenate([o[:-1] for o in obs]),
+            next_observations=np.concatenate([o[1:] for o in obs]),
+            actions=np.concatenate([np.asarray(ep["actions"], np.float32) for ep in episodes]),
+            rewards=np.concatenate([np.asarray(ep["rewards"], np.float32) for ep in episodes]),
+            terminations=np.concatenate([np.asarray(ep["terminations"], bool) for ep in episodes]),
+            successes=float(np.mean([bool(ep["infos"]["is_success"][-1]) for ep in episodes])),
+        )
+
+    def __len__(self) -> int:
+        return len(self.actions)
+
+
+def scripted_demonstrations(task: str, episodes: int, seed: int, env_kwargs: dict) -> Demonstrations:
+    """``episodes`` episodes (seeds ``seed``, ``seed + 1``, …) of ``task``'s scripted controller."""
+    import dlrhit_gym.envs  # noqa: F401
+
+    from .datasets import record_episode
+    from .evaluation import make_actor
+    from .training import env_id
+
+    env = gym.make(env_id(task), **env_kwargs)
+    act = make_actor(task, env, None, env_kwargs)
+    try:
+        return Demonstrations.from_episodes([record_episode(env, act, seed + k) for k in range(episodes)])
+    finally:
+        env.close()
+
+
+def dataset_demonstrations(dataset: str) -> Demonstrations:
+    """The episodes of the Minari dataset ``dataset`` (an id under ``MINARI_DATASETS_PATH``)."""
+    from .training import require
+
+    minari = require("minari", "data", "training from a Minari dataset")
+    data = minari.load_dataset(dataset)
+    episodes = [
+        {
+            "observations": ep.observations,
+            "actions": ep.actions,
+            "rewards": ep.rewards,
+            "terminations": ep.terminations,
+            "infos": {"is_success": np.asarray(ep.infos.get("is_success", [False]))},
+        }
+        for ep in data.iterate_episodes()
+    ]
+    return Demonstrations.from_episodes(episodes)
+
+
+class DemoReplayBuffer(ReplayBuffer):
+    """SAC's replay buffer with the demonstrations beside it: ``demo_fraction`` of every batch is drawn from
+    them (normalised like the rest when the env normalises observations), the others from the agent's own
+    transitions."""
+
+    def __init__(self, *args, demonstrations: Demonstrations, demo_fraction: float = 0.5, **kwargs):
+        super().__init__(*args, **kwargs)
+        if not 0.0 <= demo_fraction <= 1.0:
+            raise ValueError(f"demo_fraction must lie in [0, 1], got {demo_fraction}")
+        self.demo_fraction = float(demo_fraction)
+        d = demonstrations
+        self.demos = ReplayBuffer(len(d), self.observation_space, self.action_space, self.device, n_envs=1)
+        for k in range(len(d)):
+            self.demos.add(
+                d.observations[k : k + 1],
+                d.next_observations[k : k + 1],
+                d.actions[k : k + 1],
+                d.rewards[k : k + 1],
+                d.terminations[k : k + 1],
+                [{}],
+            )
+
+    def sample(self, batch_size: int, env=None):
+        k = int(round(batch_size * self.demo_fraction))
+        if k == 0:
+            return super().sample(batch_size, env)
+        demo = self.demos.sample(k, env)
+        if k == batch_size:
+            return demo
+        own = super().sample(batch_size - k, env)
+        return type(own)(*(None if a is None else th.cat([a, b]) for a, b in zip(own, demo, strict=True)))
+
+
+def _demo_action_loss(actor, batch):
+    mean, _, _ = actor.get_action_dist_params(batch.observations)
+    return ((mean.tanh() - batch.actions) ** 2).mean()
+
+
+def warm_start(model, steps: int, batch_size: int) -> tuple[float, float]:
+    """Fit ``model``'s actor to the demonstrated actions for ``steps`` gradient steps (the model's replay
+    buffer a :class:`DemoReplayBuffer`); returns the mean squared action error before and after, on the
+    whole demonstration set."""
+    actor, demos, env = model.actor, model.replay_buffer.demos, model.get_vec_normalize_env()
+    everything = demos._get_samples(np.arange(demos.size()), env=env)
+    with th.no_grad():
+        before = float(_demo_action_loss(actor, everything))
+    for _ in range(steps):
+        loss = _demo_action_loss(actor, demos.sample(batch_size, env))
+        actor.optimizer.zero_grad()
+        loss.backward()
+        actor.optimizer.step()
+    with th.no_grad():
+        after = float(_demo_action_loss(actor, everything))
+    return before, after
+
+
+def add_behaviour_cloning(model, weight: float, anneal_steps: int, batch_size: int) -> None:
+    """Add ``weight`` · |tanh(μ(s)) − a|² on a demonstration batch to SAC's actor loss, the weight falling
+    linearly to 0 at ``anneal_steps`` environment steps: the gradient is added to the actor's just before each
+    of its optimiser steps (SAC computes the actor loss, calls ``backward``, then ``step``)."""
+    if weight <= 0 or anneal_steps <= 0:
+        return
+    actor = model.actor
+    step = actor.optimizer.step
+
+    def step_with_cloning(*args, **kwargs):
+        w = weight * max(0.0, 1.0 - model.num_timesteps / anneal_steps)
+        if w > 0:
+            batch = model.replay_buffer.demos.sample(batch_size, model.get_vec_normalize_env())
+            (w * _demo_action_loss(actor, batch)).backward()
+        return step(*args, **kwargs)
+
+    actor.optimizer.step = step_with_cloning
+
+
+def settings(cfg: dict) -> dict:
+    """The ``[demos]`` table of a config over :data:`DEFAULTS`, checked."""
+    s = {**DEFAULTS, **cfg.get("demos", {})}
+    unknown = set(s) - set(DEFAULTS)
+    if unknown:
+        raise ValueError(f"unknown [demos] settings {sorted(unknown)}; known: {sorted(DEFAULTS)}")
+    if not 0.0 <= float(s["fraction"]) <= 1.0:
+        raise ValueError(f"[demos] fraction must lie in [0, 1], got {s['fraction']}")
+    return s
