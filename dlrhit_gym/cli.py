@@ -147,6 +147,19 @@ def _parser() -> tuple[argparse.ArgumentParser, dict[str, argparse.ArgumentParse
         "start and an annealed cloning term (the config's [demos] table)",
     )
     tp.add_argument(
+        "--seeds",
+        type=int,
+        nargs="+",
+        default=None,
+        metavar="S",
+        help="train once per seed into OUT/TASK-ALGO-sSEED (OUT default: runs) and report per-seed success, "
+        "mean ± sd and the IQM with a 95 %% bootstrap interval (OUT/TASK-ALGO-seeds.json)",
+    )
+    tp.add_argument("--workers", type=_positive, default=1, help="with --seeds: local processes (default: 1)")
+    tp.add_argument(
+        "--ray", default=None, metavar="ADDRESS", help="with --seeds: Ray tasks at ADDRESS ('local': started here)"
+    )
+    tp.add_argument(
         "--demo-episodes", type=_positive, default=None, metavar="N", help="scripted episodes (default: 20)"
     )
     _add_threads(tp)
@@ -250,24 +263,27 @@ def _run(args: argparse.Namespace) -> int:
 
         identify_cli(args.fingers, duration=args.duration, seed=args.seed, as_json=args.json, out=args.out)
     elif args.command == "train":
-        from .training import format_training_summary, train, training_summary
+        recipe = {
+            "steps": args.steps,
+            "n_envs": args.n_envs,
+            "eval_every": args.eval_every,
+            "eval_episodes": args.eval_episodes,
+            "threads": args.threads,
+            "demos": args.demos,
+            "demo_episodes": args.demo_episodes,
+        }
+        if args.seeds:
+            from .seeds import format_seed_statistics, train_seeds
 
-        out = train(
-            args.task,
-            args.algo,
-            steps=args.steps,
-            seed=args.seed,
-            n_envs=args.n_envs,
-            out=args.out,
-            eval_every=args.eval_every,
-            eval_episodes=args.eval_episodes,
-            progress_bar=not args.no_progress,
-            threads=args.threads,
-            verbose=True,
-            demos=args.demos,
-            demo_episodes=args.demo_episodes,
-        )
-        print(format_training_summary(training_summary(out), out))
+            root = args.out or Path("runs")
+            result = train_seeds(args.task, args.seeds, args.algo, root, args.workers, args.ray, **recipe)
+            print(format_seed_statistics(result))
+        else:
+            from .training import format_training_summary, train, training_summary
+
+            kw = {"seed": args.seed, "out": args.out, "progress_bar": not args.no_progress, "verbose": True}
+            out = train(args.task, args.algo, **recipe, **kw)
+            print(format_training_summary(training_summary(out), out))
     elif args.command == "collect":
         from .datasets import collect
 

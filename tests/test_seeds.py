@@ -1,0 +1,58 @@
+"""Training seeds in parallel (``dlrhit-gym train TASK --seeds ...``) and their statistics (rliable's IQM)."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from dlrhit_gym.seeds import bootstrap_interval, interquartile_mean, seed_statistics, train_seeds
+
+SMOKE = {"learning_starts": 64, "batch_size": 32, "buffer_size": 2000}
+
+
+def test_statistics_against_scipy_and_numpy():
+    stats = pytest.importorskip("scipy.stats")
+    rng = np.random.default_rng(3)
+    for n in (1, 3, 4, 10, 13):
+        x = rng.uniform(0, 1, n)
+        assert interquartile_mean(x) == pytest.approx(stats.trim_mean(x, 0.25), rel=1e-12)
+    x = [0.2, 0.9, 0.4, 0.6]
+    s = seed_statistics(x)
+    assert s["mean"] == pytest.approx(np.mean(x)) and s["sd"] == pytest.approx(np.std(x, ddof=1))
+    assert s["iqm"] == pytest.approx(0.5)  # the middle two of four: 0.4 and 0.6
+    lo, hi = s["iqm_ci95"]
+    assert min(x) <= lo <= s["iqm"] <= hi <= max(x)
+    assert bootstrap_interval([0.7, 0.7, 0.7]) == pytest.approx((0.7, 0.7))  # no spread, no interval
+    with pytest.raises(ValueError, match="seed"):
+        seed_statistics([])
+
+
+@pytest.mark.rl
+def test_seeds_in_processes_give_the_serial_results(tmp_path):
+    kwargs = {"steps": 128, "eval_every": 64, "eval_episodes": 1, "algo_kwargs": SMOKE}
+    serial = train_seeds("FingerPress", [0, 1], root=tmp_path / "serial", workers=1, **kwargs)
+    parallel = train_seeds("FingerPress", [0, 1], root=tmp_path / "parallel", workers=2, **kwargs)
+    assert [e["mean_return"] for e in serial["final_evaluations"]] == [
+        e["mean_return"] for e in parallel["final_evaluations"]
+    ]
+    assert serial["final_evaluations"][0]["mean_return"] != serial["final_evaluations"][1]["mean_return"]
+    written = json.loads((tmp_path / "parallel" / "FingerPress-sac-seeds.json").read_text())
+    assert written["seeds"] == [0, 1] and written["success"]["n"] == 2
+    assert (tmp_path / "parallel" / "FingerPress-sac-s1" / "model.zip").exists()
+
+
+@pytest.mark.rl
+def test_seeds_as_ray_tasks_in_local_mode(tmp_path):
+    pytest.importorskip("ray", reason="needs the ray extra")
+    kwargs = {"steps": 64, "eval_every": 64, "eval_episodes": 1, "algo_kwargs": SMOKE}
+    result = train_seeds("FingerPress", [0, 1], root=tmp_path, workers=2, ray_address="local", **kwargs)
+    assert result["success"]["n"] == 2 and len(result["runs"]) == 2
+
+
+def test_bad_seeds_name_the_argument(tmp_path):
+    with pytest.raises(ValueError, match="seeds"):
+        train_seeds("FingerPress", [1, 1], root=tmp_path)
+    with pytest.raises(ValueError, match="workers"):
+        train_seeds("FingerPress", [1], root=tmp_path, workers=0)
