@@ -160,7 +160,11 @@ def _parser() -> tuple[argparse.ArgumentParser, dict[str, argparse.ArgumentParse
         "--ray", default=None, metavar="ADDRESS", help="with --seeds: Ray tasks at ADDRESS ('local': started here)"
     )
     tp.add_argument(
-        "--demo-episodes", type=_positive, default=None, metavar="N", help="scripted episodes (default: 20)"
+        "--demo-episodes",
+        type=_positive,
+        default=None,
+        metavar="N",
+        help="scripted episodes (default: the config's [demos] episodes)",
     )
     _add_threads(tp)
     tp.add_argument("--no-progress", action="store_true", help="no progress bar (e.g. for log files)")

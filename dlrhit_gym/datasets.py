@@ -18,8 +18,8 @@ from pathlib import Path
 import gymnasium as gym
 import numpy as np
 
-from .evaluation import make_actor
-from .training import baseline_path, env_id, load_config, require, task_name
+from .evaluation import make_actor, policy_file
+from .training import env_id, load_config, require, task_name
 
 POLICIES = ("scripted", "baseline")
 """The named policies of :func:`collect` (any other value is the path of a saved SB3 model)."""
@@ -96,9 +96,7 @@ def collect(
         raise ValueError(f"episodes must be an integer >= 1, got {episodes!r}")
     path = None
     if policy != "scripted":
-        path = baseline_path(task) if policy == "baseline" else Path(policy)
-        if not path.exists():
-            raise ValueError(f"policy must be 'scripted', 'baseline' or the path of a saved model; {path} not found")
+        path = policy_file(task, policy, baseline=policy == "baseline")
         require("stable_baselines3", "rl", "collecting with a trained policy")
     kwargs = load_config(task).get("env", {})
     made = gym.make(env_id(task), **kwargs)

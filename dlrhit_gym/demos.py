@@ -25,8 +25,8 @@ import numpy as np
 import torch as th
 from stable_baselines3.common.buffers import ReplayBuffer
 
-DEFAULTS = {"episodes": 20, "fraction": 0.5, "warm_start_steps": 1000, "weight": 1.0, "anneal_fraction": 0.5}
-"""The ``[demos]`` settings of a config that leaves one out (``anneal_fraction``: of the run's steps)."""
+SETTINGS = ("episodes", "fraction", "warm_start_steps", "weight", "anneal_fraction")
+"""The keys of a config's ``[demos]`` table (commented there; ``anneal_fraction``: of the run's steps)."""
 
 
 @dataclass(frozen=True)
@@ -172,12 +172,13 @@ def add_behaviour_cloning(model, weight: float, anneal_steps: int, batch_size: i
     actor.optimizer.step = step_with_cloning
 
 
-def settings(cfg: dict) -> dict:
-    """The ``[demos]`` table of a config over :data:`DEFAULTS`, checked."""
-    s = {**DEFAULTS, **cfg.get("demos", {})}
-    unknown = set(s) - set(DEFAULTS)
-    if unknown:
-        raise ValueError(f"unknown [demos] settings {sorted(unknown)}; known: {sorted(DEFAULTS)}")
+def settings(task: str, algo: str, cfg: dict) -> dict:
+    """The ``[demos]`` table of ``task``'s config, checked, for ``algo`` (SAC without HER only)."""
+    if algo != "sac" or "her" in cfg:
+        raise ValueError(f"demos need SAC without HER (every task but HandReach); got {algo} on {task}")
+    s = dict(cfg.get("demos", {}))
+    if set(s) != set(SETTINGS):
+        raise ValueError(f"the [demos] table of {task}'s config must set {list(SETTINGS)}, it sets {sorted(s)}")
     if not 0.0 <= float(s["fraction"]) <= 1.0:
         raise ValueError(f"[demos] fraction must lie in [0, 1], got {s['fraction']}")
     return s

@@ -144,6 +144,14 @@ def _episode_metrics(infos: list[dict]) -> dict[str, float]:
     return out
 
 
+def policy_file(task: str, policy: Path | str | None = None, baseline: bool = False) -> Path:
+    """The saved model ``policy``, or with ``baseline`` the shipped one of ``task``; ValueError if missing."""
+    path = baseline_path(task) if baseline else Path(policy)
+    if not path.exists():
+        raise ValueError(f"policy file not found: {path}")
+    return path
+
+
 class Actor:
     """A policy as a callable ``obs → action`` with ``reset()`` at each episode's start; ``normalization``:
     the observation statistics file a trained policy uses (None: none, or a scripted policy)."""
@@ -219,9 +227,7 @@ def evaluate(
         video = check_video_path(video)
     path = None
     if not scripted:
-        path = baseline_path(task) if baseline else Path(policy)
-        if not path.exists():
-            raise ValueError(f"policy file not found: {path}")
+        path = policy_file(task, policy, baseline)
         _require_sb3("evaluating a trained policy")
         set_threads(threads)
     kwargs = {**load_config(task).get("env", {}), **(env_kwargs or {})}

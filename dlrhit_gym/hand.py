@@ -249,14 +249,14 @@ class Hand:
         gain_error, offset = self._torque_sensor_errors or (s.torque_gain_error, s.torque_offset)
         self._torque_gain = np.broadcast_to(1.0 + np.asarray(gain_error, float), (n, 3)).ravel().copy()
         self._torque_offset = np.broadcast_to(np.asarray(offset, float), (n, 3)).ravel().copy()
+        spring = k_plant.ravel() * (th - (q3 @ COUPLING.T).ravel())  # the torques that hold the rest posture
         # the sensors read the plant's springs, with their gain and offset errors (no noise at rest)
-        self._tau_s = self._torque_gain * (k_plant.ravel() * (th - (q3 @ COUPLING.T).ravel())) + self._torque_offset
+        self._tau_s = self._torque_gain * spring + self._torque_offset
         self._ekf_x, self._ekf_P = ekf_initial_state(th, self._tau_s, fr[:, 0], fr[:, 1])
         self._theta_prev = th.copy()
         self._vel_est = np.zeros(3 * n)
         self._tau_m_last = self._tau_s.copy()
-        holding = k_plant.ravel() * (th - (q3 @ COUPLING.T).ravel())  # the torques that hold the rest posture
-        self._command_queue = np.tile(holding, (s.latency_ticks, 1))  # in flight at reset: the holding torques
+        self._command_queue = np.tile(spring, (s.latency_ticks, 1))  # in flight at reset: the holding torques
         self._queue_head = np.zeros(1, dtype=np.int64)
         self._qbar = np.array([self.chains.equilibrium(f, theta[f], self._k_ctrl[3 * f : 3 * f + 3]) for f in range(n)])
         self._gq = np.array([self.chains.holding_torque(f, DISTAL_MAP @ self._qbar[f]) for f in range(n)])

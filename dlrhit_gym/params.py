@@ -146,9 +146,8 @@ class SensorParams:
     torque_gain_error: float = 0.0  # relative gain error of every joint torque sensor (reads (1 + e) τ) [E]
 
     def __post_init__(self):
-        if isinstance(self.latency_ticks, bool) or not isinstance(self.latency_ticks, (int, np.integer)):
-            raise ValueError(f"sensors.latency_ticks must be an integer >= 0, got {self.latency_ticks!r}")
-        if self.latency_ticks < 0:
+        lat = self.latency_ticks
+        if isinstance(lat, bool) or not isinstance(lat, (int, np.integer)) or lat < 0:
             raise ValueError(f"sensors.latency_ticks must be an integer >= 0, got {self.latency_ticks!r}")
         for name in ("torque_offset", "torque_gain_error"):
             v = getattr(self, name)
@@ -215,6 +214,10 @@ class ContactSpec:
     condim: int  # 3: point contact with friction; 4: + torsional (soft finger)
 
 
+RIGID_CONTACT = ContactSpec((0.003, 1.0), (0.925, 0.97, 0.001, 0.5, 2.0), (1.0, 0.005, 0.0001), 3)
+"""Two rigid bodies in contact [E]: about 60 kN/m at the fingertip (see :class:`ContactParams`)."""
+
+
 @dataclass(frozen=True)
 class ContactParams:
     """Every contact the scenes make [E] (no contact data of the hand is published).
@@ -225,8 +228,8 @@ class ContactParams:
     finger (0) < wall or table (1) < object (2).  :func:`dlrhit_gym.model.apply_contacts` writes them into
     each Hand's model (so overrides reach the plant); :mod:`dlrhit_gym.mjcf` writes them into ``assets/``.
 
-    Rigid bodies (aluminium links, the steel wall of Fig. 3, the grasped objects) meet through stiff
-    contacts: solref 0.003 s with solimp 0.925–0.97 is about 60 kN/m at the fingertip, 0.034 mm of penetration
+    Rigid bodies (aluminium links, the steel wall of Fig. 3, the table) meet through :data:`RIGID_CONTACT`:
+    solref 0.003 s with solimp 0.925–0.97 is about 60 kN/m at the fingertip, 0.034 mm of penetration
     at 2 N (a test measures it), 15 physics steps of time constant (MuJoCo advises ≥ 2).  A near-hard solimp (d → 0.999)
     is no stiffer in effect but leaves the constraint undamped: a fingertip sliding on it chatters at any
     physics step size, lifting off 5 % of the time even at μ = 0.05.  With true Coulomb friction on a rigid
@@ -234,13 +237,11 @@ class ContactParams:
     scripted wipes succeed 100 % at μ = 0.15, 80 % at 0.2, 0 % at 0.3); FingerSlide's table is a smooth one.
     """
 
-    # finger–finger and finger–palm: rigid links [E]
-    finger: ContactSpec = ContactSpec((0.003, 1.0), (0.925, 0.97, 0.001, 0.5, 2.0), (1.0, 0.005, 0.0001), 3)
-    # anything against the wall (Fig. 3, FingerPress): rigid [E]
-    wall: ContactSpec = ContactSpec((0.003, 1.0), (0.925, 0.97, 0.001, 0.5, 2.0), (1.0, 0.005, 0.0001), 3)
-    # anything against the table (FingerSlide, the objects' support): rigid as the wall [E]
-    table: ContactSpec = ContactSpec((0.003, 1.0), (0.925, 0.97, 0.001, 0.5, 2.0), (1.0, 0.005, 0.0001), 3)
-    # grasped objects against fingers and table: stiff soft-finger contacts with torsional friction [E]
+    finger: ContactSpec = RIGID_CONTACT  # finger–finger and finger–palm
+    wall: ContactSpec = RIGID_CONTACT  # anything against the wall (Fig. 3, FingerPress)
+    table: ContactSpec = RIGID_CONTACT  # anything against the table (FingerSlide, the objects' support)
+    # grasped objects against fingers and table: stiff soft-finger contacts with torsional friction; near-hard
+    # (they are held, not slid: HandGrasp's scripted pinch holds in 100 % of episodes) [E]
     object: ContactSpec = ContactSpec((0.004, 1.0), (0.99, 0.999, 0.001, 0.5, 2.0), (1.0, 0.005, 0.0001), 4)
 
 

@@ -54,10 +54,6 @@ def _train_one(task: str, algo: str, seed: int, out: str, kwargs: dict) -> str:
     return str(train(task, algo, seed=seed, out=out, progress_bar=False, **kwargs))
 
 
-def _ray_train_one(task, algo, seed, out, kwargs):  # a module-level function: Ray pickles it by reference
-    return _train_one(task, algo, seed, out, kwargs)
-
-
 def train_seeds(
     task: str,
     seeds: Sequence[int],
@@ -89,7 +85,7 @@ def train_seeds(
             opts = {"include_dashboard": False, "log_to_driver": False}
             ray.init(num_cpus=workers, **opts) if ray_address == "local" else ray.init(address=ray_address, **opts)
         try:
-            remote = ray.remote(num_cpus=1)(_ray_train_one)
+            remote = ray.remote(num_cpus=1)(_train_one)
             done = ray.get([remote.remote(*job) for job in jobs])
         finally:
             if started:

@@ -283,6 +283,10 @@ def train(
     if eval_episodes < 1:
         raise ValueError(f"eval_episodes must be >= 1, got {eval_episodes}")
     hyper = {**cfg.get(algo, {}), **(algo_kwargs or {})}
+    if demos:  # checked before anything is made or written
+        from .demos import settings
+
+        demo_settings = settings(task, algo, cfg)
     notes = []
     if algo == "ppo":
         n_steps, batch_size = hyper.get("n_steps", 2048), hyper.get("batch_size", 64)
@@ -321,7 +325,7 @@ def train(
     if algo == "sac" and "her" in cfg:
         hyper["replay_buffer_class"] = HerReplayBuffer
         hyper["replay_buffer_kwargs"] = dict(cfg["her"])
-    demo = _demonstrations(task, algo, cfg, demos, demo_episodes, seed, kwargs, env) if demos else None
+    demo = _demonstrations(task, demo_settings, demos, demo_episodes, seed, kwargs, env) if demos else None
     if demo is not None:
         from .demos import DemoReplayBuffer
 
@@ -381,14 +385,11 @@ def train(
     return out
 
 
-def _demonstrations(task, algo, cfg, source, episodes, seed, env_kwargs, env) -> dict:
-    """The demonstrations of ``source`` and the ``[demos]`` settings; the observation normaliser (if any)
-    starts from the demonstrations' statistics, so that the warm start fits the actor to what it will see."""
-    from .demos import dataset_demonstrations, scripted_demonstrations, settings
+def _demonstrations(task, s, source, episodes, seed, env_kwargs, env) -> dict:
+    """The demonstrations of ``source`` with the ``[demos]`` settings ``s``; the observation normaliser (if
+    any) starts from their statistics, so that the warm start fits the actor to what it will see."""
+    from .demos import dataset_demonstrations, scripted_demonstrations
 
-    if algo != "sac" or "her" in cfg:
-        raise ValueError(f"demos need SAC without HER (every task but HandReach); got {algo} on {task}")
-    s = settings(cfg)
     n = int(episodes if episodes is not None else s["episodes"])
     if n < 1:
         raise ValueError(f"demo_episodes must be >= 1, got {n}")
