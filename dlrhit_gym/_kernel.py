@@ -179,23 +179,32 @@ class Samples(NamedTuple):
     """TRUE fingertip contact forces and pad positions, sampled every ``every`` ticks (0: never) at the end of
     the tick: the net force of MuJoCo's contact sensor (the force that acted during the tick's last physics
     step, on the finger) and the pad site; the sample at the end of the run is the final state's (after the
-    closing ``mj_forward``)."""
+    closing ``mj_forward``).  Beside them the sensor side of the same tick: the readings the controller used
+    and its fingertip x(q̄(θ))."""
 
     every: int
     force: np.ndarray  # (S, n, 3) [N], world frame
     tip: np.ndarray  # (S, n, 3) [m]
+    tip_theta: np.ndarray  # (S, n, 3) [m] x(q̄(θ)) from the encoders
+    encoder: np.ndarray  # (S, 3n) [rad]
+    joint_torque: np.ndarray  # (S, 3n) [N·m] torque-sensor readings τ_s
 
 
 @njit(cache=True, inline="always")
-def _sample(samples, k, plant):
+def _sample(samples, k, plant, st):
     """Sample ``k`` of :class:`Samples`: each fingertip's contact sensor (the finger's force on its partners,
-    negated: the force on the finger) and pad site, as the data hold them now."""
+    negated: the force on the finger) and pad site, as the data hold them now, and the controller's
+    readings and x(q̄(θ)) of this tick."""
     if k < samples.force.shape[0]:
         for f in range(plant.tip_site.shape[0]):
             adr, site = plant.tip_force_adr[f], plant.tip_site[f]
             for j in range(3):
                 samples.force[k, f, j] = -plant.sensordata[adr + j]
                 samples.tip[k, f, j] = plant.site_xpos[site, j]
+                samples.tip_theta[k, f, j] = st.x_theta[f, j]
+        for i in range(st.theta_prev.shape[0]):
+            samples.encoder[k, i] = st.theta_prev[i]
+            samples.joint_torque[k, i] = st.tau_s[i]
 
 
 @njit(cache=True, nogil=True)  # releases the GIL: hands in threads step in parallel (envs.vector)
@@ -457,7 +466,7 @@ def run_ticks(n_ticks, noise, plant, ch, const, cmd, st, log, samples):
         for _ in range(plant_n_sub):
             mj_step(plant_model_address, plant_data_address)
         if samples_every > 0 and (t + 1) % samples_every == 0 and t + 1 < n_ticks:  # the last: after mj_forward
-            _sample(samples, (t + 1) // samples_every - 1, plant)
+            _sample(samples, (t + 1) // samples_every - 1, plant, st)
         # --- instability: a non-finite or runaway velocity on any dof (hand or free object) ends the run
         for k in range(plant_qvel.shape[0]):
             v = plant_qvel[k]
@@ -466,7 +475,7 @@ def run_ticks(n_ticks, noise, plant, ch, const, cmd, st, log, samples):
                 return STATUS_UNSTABLE, t + 1
     mj_forward(plant_model_address, plant_data_address)  # positions, sensors and contacts of the final state
     if samples_every > 0 and n_ticks % samples_every == 0:
-        _sample(samples, n_ticks // samples_every - 1, plant)
+        _sample(samples, n_ticks // samples_every - 1, plant, st)
     return STATUS_OK, n_ticks
 
 

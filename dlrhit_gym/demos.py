@@ -7,8 +7,9 @@ Three parts, each optional through ``agents/configs/<task>.toml``'s ``[demos]`` 
   fixed ``fraction`` of every batch comes from them (:class:`DemoReplayBuffer`);
 * a **cloned warm start**: before the first environment step the actor is fitted to the demonstrated actions
   for ``warm_start_steps`` gradient steps (the observation normaliser first set from the demonstrations);
-* a **behaviour-cloning term** in the actor loss, ``weight`` · |tanh(μ(s)) − a|² on a demonstration batch,
-  annealed linearly to 0 over ``anneal_steps`` environment steps (as TD3+BC keeps the actor near the data).
+* a **behaviour-cloning term** in the actor loss, ``weight`` · max(1, mean |Q|) · |tanh(μ(s)) − a|² on a
+  demonstration batch, annealed linearly to 0 over ``anneal_steps`` environment steps (as TD3+BC keeps the
+  actor near the data, and scaled as TD3+BC scales it: against −Q, whose size grows with the returns).
 
 The demonstrations are episodes of the scripted controller, recorded on the spot (``--demos scripted``), or a
 Minari dataset of ``dlrhit-gym collect`` (``--demos dlrhit/finger-slide/scripted-v0``, found under
@@ -153,10 +154,21 @@ def warm_start(model, steps: int, batch_size: int) -> tuple[float, float]:
     return before, after
 
 
+def cloning_scale(model, batch) -> float:
+    """max(1, mean |Q(s, tanh μ(s))|) over ``batch`` (the smaller of SAC's twin critics): TD3+BC's
+    normalisation.  SAC's actor loss is −Q + α log π, so a cloning term of fixed weight would matter less the
+    larger the returns; scaled by |Q| it keeps its share (TD3+BC: λ = 2.5 / mean |Q| on the Q term)."""
+    with th.no_grad():
+        mean, _, _ = model.actor.get_action_dist_params(batch.observations)
+        q = th.cat(model.critic(batch.observations, mean.tanh()), dim=1).min(dim=1).values
+    return max(1.0, float(q.abs().mean()))
+
+
 def add_behaviour_cloning(model, weight: float, anneal_steps: int, batch_size: int) -> None:
-    """Add ``weight`` · |tanh(μ(s)) − a|² on a demonstration batch to SAC's actor loss, the weight falling
-    linearly to 0 at ``anneal_steps`` environment steps: the gradient is added to the actor's just before each
-    of its optimiser steps (SAC computes the actor loss, calls ``backward``, then ``step``)."""
+    """Add ``weight`` · :func:`cloning_scale` · |tanh(μ(s)) − a|² on a demonstration batch to SAC's actor
+    loss, the weight falling linearly to 0 at ``anneal_steps`` environment steps: the gradient is added to the
+    actor's just before each of its optimiser steps (SAC computes the actor loss, calls ``backward``, then
+    ``step``)."""
     if weight <= 0 or anneal_steps <= 0:
         return
     actor = model.actor
@@ -166,7 +178,7 @@ def add_behaviour_cloning(model, weight: float, anneal_steps: int, batch_size: i
         w = weight * max(0.0, 1.0 - model.num_timesteps / anneal_steps)
         if w > 0:
             batch = model.replay_buffer.demos.sample(batch_size, model.get_vec_normalize_env())
-            (w * _demo_action_loss(actor, batch)).backward()
+            (w * cloning_scale(model, batch) * _demo_action_loss(actor, batch)).backward()
         return step(*args, **kwargs)
 
     actor.optimizer.step = step_with_cloning

@@ -31,13 +31,16 @@ from .training import (
 
 def _normalization_file(policy: Path, task: str) -> Path | None:
     """The observation statistics saved with ``policy``: ``vecnormalize.pkl`` beside ``dlrhit-gym train``'s
-    models, ``<prefix>_vecnormalize_<N>_steps.pkl`` beside a checkpoint, or rl-zoo3's
+    models (``best_vecnormalize.pkl`` beside ``best_model.zip``), ``<prefix>_vecnormalize_<N>_steps.pkl``
+    beside a checkpoint, or rl-zoo3's
     ``<run>/<env>/vecnormalize.pkl``."""
     candidates = []
     m = re.fullmatch(r"(.+)_(\d+)_steps", policy.stem)
     if m:
         candidates.append(policy.parent / f"{m[1]}_vecnormalize_{m[2]}_steps.pkl")
     else:
+        if policy.stem.endswith("_model"):  # best_model.zip: best_vecnormalize.pkl
+            candidates.append(policy.parent / f"{policy.stem[: -len('model')]}{NORMALIZATION_FILE}")
         candidates.append(policy.parent / NORMALIZATION_FILE)
         candidates.append(policy.parent / policy.stem / NORMALIZATION_FILE)  # rl-zoo3: <run>/<env>.zip
         candidates.append(policy.parent / env_id(task).replace("/", "-") / NORMALIZATION_FILE)  # its best_model

@@ -170,28 +170,60 @@ FELT_STIFFNESS = (50.0, 100.0, 200.0, 300.0, 500.0, 1000.0, 1500.0, 2000.0)
 """K_x [N/m] of the felt-stiffness sweep (the action space's range)."""
 
 
+def pad_point_and_normal(hand: Hand, f: int = 0) -> tuple[np.ndarray, np.ndarray]:
+    """The pad point (tip site) of finger ``f`` and the outward normal of the fingertip capsule there (world)."""
+    m, d = hand.model, hand.data
+    site = hand.index.tip_site[f]
+    body = m.site_bodyid[site]
+    R, origin, pad = d.xmat[body].reshape(3, 3), d.xpos[body], d.site_xpos[site].copy()
+    along = np.clip(R[:, 0] @ (pad - origin), 0.0, hand.params.geometry.distal_length)  # capsule axis: local x
+    out = pad - (origin + along * R[:, 0])
+    return pad, out / np.linalg.norm(out)
+
+
 def felt_stiffness(
-    stiffnesses=FELT_STIFFNESS, seed: int = 0, penetration: float = 0.003, params=None, perfect_sensors=None
+    stiffnesses=FELT_STIFFNESS,
+    seed: int = 0,
+    penetration: float = 0.006,
+    max_force: float = 6.0,
+    params=None,
+    perfect_sensors=None,
 ) -> dict:
-    """Against the wall with x_d ``penetration`` beyond it: the stiffness the fingertip feels,
+    """Against a rigid wall with x_d ``penetration`` beyond it (less where K_x times that would exceed
+    ``max_force``: near 10 N the middle motor saturates): the stiffness the fingertip feels,
     F_n / ((x_tip − x_d)·n), over the commanded K_x, without ("plain") and with ``stiffness_compensation``,
-    and the series-spring model of the plain one, n·(K_x⁻¹ + J C Jᵀ)⁻¹·n / K_x at the final posture."""
+    and the series-spring model of the plain one, n·(K_x⁻¹ + J C Jᵀ)⁻¹·n / K_x at the final posture.
+
+    The felt stiffness is that of the pad point x_tip, so the wall is turned to face the pad where it
+    touches: a first compensated press into the Fig. 3 wall finds the contact posture, and the wall is put
+    through the pad point there, normal to the capsule.  (On the Fig. 3 wall itself the finger rolls about
+    15° on the way, the contact lands 1.8 mm from the pad point, and the lever of that offset lowers F_n by
+    about 5 %.)  6 mm of x_d beyond the wall presses with 1.8 N at 300 N/m: the motors' Coulomb friction,
+    which holds up to about ±0.15 N at rest, then moves the ratio by a few per cent, not by 15 %."""
     out = {"stiffness": list(stiffnesses), "plain": [], "compensated": [], "series": []}
+
+    def press(K, depth, compensation, wall=None):
+        with warnings.catch_warnings():  # the sweep crosses the benchmarked region on purpose
+            warnings.simplefilter("ignore", StabilityWarning)
+            hand = Hand(
+                scene="wall",
+                fingers=("index",),
+                seed=seed,
+                params=params,
+                perfect_sensors=perfect_sensors,
+                stiffness_compensation=compensation,
+            )
+            if wall is not None:
+                hand.set_surface(*wall)
+            return hand, press_into_wall(hand, K, depth)
+
     for K in stiffnesses:
+        depth = min(penetration, max_force / K)
+        pad, normal = pad_point_and_normal(press(K, depth, True)[0])
         for key, compensation in (("plain", False), ("compensated", True)):
-            with warnings.catch_warnings():  # the sweep crosses the benchmarked region on purpose
-                warnings.simplefilter("ignore", StabilityWarning)
-                hand = Hand(
-                    scene="wall",
-                    fingers=("index",),
-                    seed=seed,
-                    params=params,
-                    perfect_sensors=perfect_sensors,
-                    stiffness_compensation=compensation,
-                )
-                n = press_into_wall(hand, K, penetration)
-            depth = float((hand.tip_position()[0] - hand.target[0]) @ n)
-            out[key].append(float(hand.tip_force()[0] @ n) / (K * depth))
+            hand, n = press(K, depth, compensation, (pad, -normal))
+            felt_depth = float((hand.tip_position()[0] - hand.target[0]) @ n)
+            out[key].append(float(hand.tip_force()[0] @ n) / (K * felt_depth))
         J = hand.chains.tip_jacobian(0, DISTAL_MAP @ L_INV @ hand.encoder_positions()[0]) @ DISTAL_MAP
         S = J @ joint_compliance(hand.params.drive.stiffness) @ J.T
         out["series"].append(float(n @ np.linalg.inv(np.eye(3) / K + S) @ n) / K)
@@ -372,10 +404,16 @@ def _plots(out: Path, wall: dict, push: dict, push_off: dict, ident: dict, obs: 
     fig, ax = plt.subplots(figsize=(6, 4))
     ax.semilogx(felt["stiffness"], felt["plain"], "o-", label="the paper's law (springs in series)")
     ax.semilogx(felt["stiffness"], felt["compensated"], "s-", label="stiffness_compensation=True")
+    ax.semilogx(felt["stiffness"], felt["series"], "k:", label="series-spring model of the paper's law")
     ax.axhline(1.0, color="k", ls="--", lw=0.8)
+    ax.axhspan(0.95, 1.05, color="g", alpha=0.1)
     ax.set_xlabel("commanded K_x [N/m]")
     ax.set_ylabel("felt / commanded stiffness")
-    ax.set_title("Felt stiffness against the wall, x_d 3 mm beyond it")
+    ax.set_title(
+        "Felt stiffness, rigid wall facing the pad, x_d 6 mm beyond (at most 6 N)\n"
+        "below 200 N/m the motors' friction decides",
+        fontsize=9,
+    )
     ax.legend(fontsize=8)
     save(fig, out, "felt_stiffness.png", files, dpi=120)
     return files

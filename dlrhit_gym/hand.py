@@ -83,10 +83,15 @@ class RunRecord(NamedTuple):
 
 
 class ContactSamples(NamedTuple):
-    """TRUE fingertip contact forces sampled by :meth:`Hand.run_sampled` at the end of evenly spaced ticks."""
+    """TRUE fingertip contact forces sampled by :meth:`Hand.run_sampled` at the end of evenly spaced ticks,
+    and what the sensors read at the same ticks (for estimates a robot could make:
+    :meth:`Hand.sampled_force_estimates`)."""
 
     force: np.ndarray  # (S, n, 3) [N], world frame, acting on the finger
     tip: np.ndarray  # (S, n, 3) [m] fingertip pad site
+    tip_theta: np.ndarray  # (S, n, 3) [m] the controller's fingertip x(q̄(θ)) from the encoders
+    encoder: np.ndarray  # (S, n, 3) [rad] encoder readings
+    joint_torque: np.ndarray  # (S, n, 3) [N·m] torque-sensor readings τ_s
 
 
 def _joint_space_inertia(b_scaled: np.ndarray) -> np.ndarray:
@@ -212,7 +217,7 @@ class Hand:
         self._run_ticks = self._force_estimates = None  # the compiled functions for this hand's argument types
         n_motors = 3 * len(self.fingers)
         self._no_log = _kernel.Log(0, np.zeros((0, n_motors, len(_kernel.MOTOR_LOG))), np.zeros((0, 1, 3, 3)))
-        self._no_samples = _kernel.Samples(0, np.zeros((0, 1, 3)), np.zeros((0, 1, 3)))
+        self._no_samples = self._samples_buffer(0, 0)
         self.surface: Surface | None = None
         self._torque_sensor_errors: tuple[np.ndarray, np.ndarray] | None = None
         self.reset(seed)
@@ -552,6 +557,22 @@ class Hand:
             raise ValueError(f"n_samples must be a positive divisor of the {n_ticks} ticks, got {n_samples!r}")
         return self._advance(duration, False, n_ticks // n_samples)[1]
 
+    def _samples_buffer(self, every: int, n_samples: int) -> _kernel.Samples:
+        n = self.n
+        return _kernel.Samples(
+            every, *(np.zeros((n_samples, n, 3)) for _ in range(3)), *(np.zeros((n_samples, 3 * n)) for _ in range(2))
+        )
+
+    def _contact_samples(self, samples: _kernel.Samples) -> ContactSamples:
+        S = samples.force.shape[0]
+        return ContactSamples(
+            samples.force,
+            samples.tip,
+            samples.tip_theta,
+            samples.encoder.reshape(S, self.n, 3),
+            samples.joint_torque.reshape(S, self.n, 3),
+        )
+
     def _ticks(self, duration) -> int:
         try:
             duration = float(duration)
@@ -583,10 +604,9 @@ class Hand:
         n_ticks = self._ticks(duration)
         samples = self._no_samples
         if sample_every > 0:
-            n_samples = n_ticks // sample_every
-            samples = _kernel.Samples(sample_every, np.zeros((n_samples, self.n, 3)), np.zeros((n_samples, self.n, 3)))
+            samples = self._samples_buffer(sample_every, n_ticks // sample_every)
         if n_ticks == 0:
-            return None, ContactSamples(samples.force, samples.tip)
+            return None, self._contact_samples(samples)
         d, s = self.data, self.params.sensors
         noise = self._noise.take(n_ticks, 0.0 if s.perfect else s.torque_noise)
         n_log = n_ticks if keep else 0
@@ -624,7 +644,7 @@ class Hand:
             self.unstable_reason = "MuJoCo reported bad qpos/qvel/qacc and reset the state"
         if self.unstable_reason is not None:
             raise SimulationUnstable(self.unstable_reason)
-        contact = ContactSamples(samples.force, samples.tip)
+        contact = self._contact_samples(samples)
         if not keep:
             return None, contact
         motor = log.motor[:done].reshape(done, self.n, 3, len(_kernel.MOTOR_LOG))
@@ -705,18 +725,19 @@ class Hand:
         that unit normal touches the fingertip capsule, instead of at the pad point (under friction the
         moment arm matters).
         """
+        return self._force_estimate(self._theta_prev, self._tau_s, normals)
+
+    def sampled_force_estimates(self, samples: ContactSamples, normals=None) -> np.ndarray:
+        """The estimate of :meth:`estimated_tip_force` (S,n,3) [N] at each tick of ``samples``
+        (:meth:`run_sampled`), from the encoder and torque-sensor readings of that tick."""
+        enc = samples.encoder.reshape(samples.encoder.shape[0], -1)
+        tau = samples.joint_torque.reshape(enc.shape)
+        return np.array([self._force_estimate(enc[k], tau[k], normals) for k in range(enc.shape[0])])
+
+    def _force_estimate(self, theta: np.ndarray, tau_s: np.ndarray, normals) -> np.ndarray:
         g, n = self.params.geometry, self.n
         nrm = np.zeros((n, 3)) if normals is None else _as_float_array(normals, "normals", (n, 3))
-        args = (
-            self._theta_prev,
-            self._tau_s,
-            nrm,
-            g.distal_length,
-            g.tip_radius,
-            self._chains,
-            self._compliance,
-            L_INV,
-        )
+        args = (theta, tau_s, nrm, g.distal_length, g.tip_radius, self._chains, self._compliance, L_INV)
         args += (np.empty((n, 3)),)
         if self._force_estimates is None:  # called every env step: skip numba's type dispatch as for the kernel
             self._force_estimates = _kernel.entry_point(args, force_estimates)

@@ -110,7 +110,71 @@ def train_seeds(
     }
     root.mkdir(parents=True, exist_ok=True)
     (root / f"{task}-{algo}-seeds.json").write_text(json.dumps(result, indent=2) + "\n")
+    write_seed_curves({f"{algo.upper()}": done}, root / f"{task}-{algo}-seeds", f"{task}: {len(seeds)} seeds")
     return result
+
+
+def evaluate_runs(
+    task: str, runs: Sequence[Path | str], episodes: int = 100, seed: int = 1000, model: str = "best_model.zip"
+) -> dict:
+    """Each run's ``model`` over ``episodes`` episodes from env seed ``seed`` (training evaluates on seeds
+    10 000 + its seed on, so these are seeds nobody selected on), the :func:`seed_statistics` of the success
+    rates, and the median run (the lower median for an even count): the one to ship."""
+    from .evaluation import evaluate
+
+    if not runs:
+        raise ValueError("evaluate_runs needs at least one run")
+    results = [evaluate(task, policy=Path(r) / model, episodes=episodes, seed=seed) for r in runs]
+    success = [r["success_rate"] for r in results]
+    median = int(np.argsort(success, kind="stable")[(len(success) - 1) // 2])
+    return {
+        "task": task,
+        "model": model,
+        "episodes": episodes,
+        "seed": seed,
+        "runs": [str(r) for r in runs],
+        "success_rate": success,
+        "mean_return": [r["mean_return"] for r in results],
+        "success": seed_statistics(success),
+        "median_run": str(runs[median]),
+    }
+
+
+def seed_curves(runs: Sequence[Path | str]) -> dict:
+    """The evaluation success rate of each run (its ``evaluations.npz``) on the evaluation steps they share:
+    ``timesteps``, ``per_seed`` (runs × steps), ``mean``, ``min`` and ``max`` over the runs."""
+    evs = [np.load(Path(r) / "evaluations.npz") for r in runs]
+    if not evs:
+        raise ValueError("seed_curves needs at least one run")
+    steps = sorted(set.intersection(*(set(e["timesteps"].tolist()) for e in evs)))
+    per = np.array([[e["successes"][e["timesteps"].tolist().index(t)].mean() for t in steps] for e in evs])
+    return {"timesteps": steps, "per_seed": per, "mean": per.mean(0), "min": per.min(0), "max": per.max(0)}
+
+
+def write_seed_curves(groups: dict[str, Sequence[Path | str]], stem: Path | str, title: str) -> None:
+    """``<stem>.csv`` and ``<stem>.png``: the success rate over training of each group of runs (one recipe,
+    several seeds), its mean over seeds and a band from the worst to the best seed."""
+    from .figures import pyplot, save
+
+    stem = Path(stem)
+    rows = ["recipe,timesteps,seeds,mean_success,min_success,max_success"]
+    fig, ax = pyplot().subplots(figsize=(6, 3.5))
+    for label, runs in groups.items():
+        c = seed_curves(runs)
+        rows += [
+            f"{label},{t},{len(runs)},{m:.4g},{lo:.4g},{hi:.4g}"
+            for t, m, lo, hi in zip(c["timesteps"], c["mean"], c["min"], c["max"], strict=True)
+        ]
+        (line,) = ax.plot(c["timesteps"], c["mean"], label=f"{label} (mean of {len(runs)} seeds)")
+        ax.fill_between(c["timesteps"], c["min"], c["max"], color=line.get_color(), alpha=0.2)
+    ax.set_xlabel("environment steps")
+    ax.set_ylabel("evaluation success rate")
+    ax.set_ylim(-0.02, 1.02)
+    ax.set_title(f"{title} (band: worst to best seed)", fontsize=9)
+    ax.legend(fontsize=8)
+    stem.parent.mkdir(parents=True, exist_ok=True)
+    stem.with_suffix(".csv").write_text("\n".join(rows) + "\n")
+    save(fig, stem.parent, stem.name + ".png")
 
 
 def format_seed_statistics(result: dict) -> str:
@@ -122,3 +186,42 @@ def format_seed_statistics(result: dict) -> str:
         f"{result['task']} {result['algo'].upper()}, {s['n']} seeds — {per}\n"
         f"success {s['mean']:.0%} ± {s['sd']:.0%} (mean ± sd), IQM {s['iqm']:.0%} [95 % CI {lo:.0%}, {hi:.0%}]"
     )
+
+
+def main(argv: Sequence[str] | None = None) -> None:
+    """``python -m dlrhit_gym.seeds --out STEM --group LABEL RUN... [--group ...]``: curves over seeds."""
+    import argparse
+
+    p = argparse.ArgumentParser(prog="python -m dlrhit_gym.seeds", description=write_seed_curves.__doc__)
+    p.add_argument("--out", required=True, help="stem of the written .csv and .png")
+    p.add_argument("--title", default="success over training")
+    p.add_argument(
+        "--group", nargs="+", action="append", required=True, metavar="LABEL RUN", help="a label, then its runs"
+    )
+    p.add_argument("--task", help="with --evaluate: the task the runs trained on")
+    p.add_argument("--evaluate", type=int, metavar="EPISODES", help="also evaluate every run (STEM.json)")
+    p.add_argument("--eval-seed", type=int, default=1000, help="first env seed of the evaluation (default 1000)")
+    p.add_argument("--model", default="best_model.zip", help="the model file of each run (default best_model.zip)")
+    a = p.parse_args(argv)
+    if any(len(g) < 2 for g in a.group):
+        p.error("--group needs a label and at least one run directory")
+    if a.evaluate is not None and not a.task:
+        p.error("--evaluate needs --task")
+    groups = {g[0]: g[1:] for g in a.group}
+    write_seed_curves(groups, a.out, a.title)
+    if a.evaluate is not None:
+        report = {k: evaluate_runs(a.task, v, a.evaluate, a.eval_seed, a.model) for k, v in groups.items()}
+        Path(a.out).with_suffix(".json").write_text(json.dumps(report, indent=2) + "\n")
+        for label, r in report.items():
+            st = r["success"]
+            lo, hi = st["iqm_ci95"]
+            print(
+                f"{label}: "
+                + ", ".join(f"{v:.0%}" for v in r["success_rate"])
+                + f" — {st['mean']:.0%} ± {st['sd']:.0%},"
+                f" IQM {st['iqm']:.0%} [95 % CI {lo:.0%}, {hi:.0%}]; median run {r['median_run']}"
+            )
+
+
+if __name__ == "__main__":
+    main()

@@ -5,7 +5,8 @@ Per-task hyperparameters live in ``agents/configs/<Task>.toml`` (shipped as ``dl
 and one table per algorithm with its keyword arguments; ``[her]`` turns on hindsight experience replay
 for goal-conditioned tasks.  A training run writes into ``--out``:
 
-``model.zip`` (the final policy), ``vecnormalize.pkl`` (its observation statistics), ``best_model.zip``,
+``model.zip`` (the final policy), ``vecnormalize.pkl`` (its observation statistics), ``best_model.zip`` (with
+``best_vecnormalize.pkl``: the evaluation of the highest success rate, ties broken by return),
 ``checkpoints/`` (models with their statistics), ``tb/`` (TensorBoard), ``evaluations.npz``,
 ``learning_curve.csv`` / ``.png``, ``summary.json`` (steps, wall time, final evaluation) and
 ``command.txt`` (the exact command).
@@ -187,6 +188,25 @@ def _callbacks(eval_env, out: Path, eval_freq: int, eval_episodes: int, save_fre
     from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback, EvalCallback
 
     class FinalEvalCallback(EvalCallback):
+        """Also keeps ``best_model.zip`` (and its ``best_vecnormalize.pkl``): the evaluation of the highest
+        success rate, ties broken by mean return — a return can rank policies differently from success."""
+
+        best_key = (-math.inf, -math.inf)
+
+        def _on_step(self) -> bool:
+            n = len(self.evaluations_timesteps)
+            go_on = super()._on_step()
+            if len(self.evaluations_timesteps) > n:
+                success = np.mean(self.evaluations_successes[-1]) if self.evaluations_successes else -math.inf
+                key = (float(success), float(np.mean(self.evaluations_results[-1])))
+                if key > self.best_key:
+                    self.best_key = key
+                    self.model.save(out / "best_model.zip")
+                    train_env = self.model.get_vec_normalize_env()
+                    if train_env is not None:
+                        train_env.save(str(out / ("best_" + NORMALIZATION_FILE)))
+            return go_on
+
         def _on_training_end(self) -> None:
             self.num_timesteps = self.model.num_timesteps
             if self.evaluations_timesteps and self.evaluations_timesteps[-1] == self.num_timesteps:
@@ -215,7 +235,6 @@ def _callbacks(eval_env, out: Path, eval_freq: int, eval_episodes: int, save_fre
                 n_eval_episodes=eval_episodes,
                 eval_freq=eval_freq,
                 log_path=str(out),
-                best_model_save_path=str(out),
                 deterministic=True,
                 verbose=0,
             ),

@@ -89,25 +89,12 @@ def test_demonstrations_need_sac_without_her(tmp_path):
 def test_the_cloning_term_pulls_the_actor_toward_the_demonstrations_until_annealed():
     """With SAC's own actor loss left out (zero gradient), each actor step is the cloning term's alone: the
     demonstrated-action error falls while the weight is on, and nothing moves once it has annealed to 0."""
-    import gymnasium as gym
     import torch as th
-    from stable_baselines3 import SAC
 
     import dlrhit_gym.envs  # noqa: F401
-    from dlrhit_gym.demos import DemoReplayBuffer, _demo_action_loss, add_behaviour_cloning, scripted_demonstrations
+    from dlrhit_gym.demos import _demo_action_loss, add_behaviour_cloning
 
-    kwargs = load_config("FingerPress").get("env", {})
-    demos = scripted_demonstrations("FingerPress", episodes=1, seed=0, env_kwargs=kwargs)
-    env = gym.make("DLRHit/FingerPress-v0", **kwargs)
-    model = SAC(
-        "MlpPolicy",
-        env,
-        seed=0,
-        device="cpu",
-        replay_buffer_class=DemoReplayBuffer,
-        replay_buffer_kwargs={"demonstrations": demos, "demo_fraction": 0.5},
-        **SMOKE,
-    )
+    demos, model = _press_sac_with_demonstrations()
     add_behaviour_cloning(model, weight=1.0, anneal_steps=100, batch_size=32)
     everything = model.replay_buffer.demos._get_samples(np.arange(len(demos)))
 
@@ -127,3 +114,47 @@ def test_the_cloning_term_pulls_the_actor_toward_the_demonstrations_until_anneal
     held = error()
     actor_steps(20)
     assert error() == held
+
+
+@pytest.mark.rl
+def test_the_cloning_term_grows_with_the_critics_scale():
+    """TD3+BC's normalisation: the cloning gradient is weight · max(1, mean |Q|) times that of the bare term,
+    so it keeps its share against −Q however large the returns."""
+    import torch as th
+
+    import dlrhit_gym.envs  # noqa: F401
+    from dlrhit_gym.demos import add_behaviour_cloning
+
+    grads = {}
+    for q in (0.5, 40.0):
+        demos, model = _press_sac_with_demonstrations()
+        model.critic.forward = lambda obs, actions, q=q: (th.full((obs.shape[0], 1), -q),) * 2
+        model.actor.optimizer.step = lambda *a, **k: None  # keep the gradient the hook adds
+        add_behaviour_cloning(model, weight=1.0, anneal_steps=100, batch_size=len(demos))
+        model.actor.optimizer.zero_grad()
+        th.manual_seed(0)
+        model.actor.optimizer.step()
+        grads[q] = th.cat([p.grad.flatten() for p in model.actor.parameters() if p.grad is not None])
+    np.testing.assert_allclose(grads[40.0].numpy(), 40.0 * grads[0.5].numpy(), rtol=1e-4, atol=1e-9)  # float32
+
+
+def _press_sac_with_demonstrations():
+    """One scripted FingerPress episode and a small SAC drawing half of every batch from it."""
+    import gymnasium as gym
+    from stable_baselines3 import SAC
+
+    import dlrhit_gym.envs  # noqa: F401
+    from dlrhit_gym.demos import DemoReplayBuffer, scripted_demonstrations
+
+    kwargs = load_config("FingerPress").get("env", {})
+    demos = scripted_demonstrations("FingerPress", episodes=1, seed=0, env_kwargs=kwargs)
+    model = SAC(
+        "MlpPolicy",
+        gym.make("DLRHit/FingerPress-v0", **kwargs),
+        seed=0,
+        device="cpu",
+        replay_buffer_class=DemoReplayBuffer,
+        replay_buffer_kwargs={"demonstrations": demos, "demo_fraction": 0.5},
+        **SMOKE,
+    )
+    return demos, model

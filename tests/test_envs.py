@@ -202,7 +202,7 @@ def test_sync_and_async_vector_envs_step():
     for cls in (gym.vector.SyncVectorEnv, gym.vector.AsyncVectorEnv):
         vec = cls([lambda: make("DLRHit/FingerPress-v0"), lambda: make("DLRHit/FingerPress-v0")])
         obs, _ = vec.reset(seed=[1, 2])
-        assert obs.shape == (2, 29)
+        assert obs.shape == (2, *make("DLRHit/FingerPress-v0").observation_space.shape)
         assert not np.allclose(obs[0], obs[1])  # different episodes
         for _ in range(3):
             obs, rew, term, trunc, info = vec.step(vec.action_space.sample())

@@ -287,6 +287,57 @@ def test_slide_reward_pays_for_the_goal_only_once_the_stroke_is_wiped():
     assert reward >= -100.0 * env.unwrapped.goal_tolerance - 2.0 * env.unwrapped.force_tolerance
 
 
+def test_slide_return_ranks_a_passing_stroke_above_a_faster_failing_one():
+    """The return agrees with the success test: the scripted wipe (which passes it) scores more than the same
+    wipe at 2.2 × the speed, which reaches the goal but leaves the force band and misses the test.  The
+    dense terms alone (progress and force) rank the faster stroke higher on most of these episodes — a learner
+    maximising them learns to miss — so the success term is what makes the ranking right."""
+    env = make("DLRHit/FingerSlide-v0", impedance_mode="variable_kp")
+    slow, fast = POLICIES["DLRHit/FingerSlide-v0"](env), POLICIES["DLRHit/FingerSlide-v0"](env)
+    fast.speed = fast.slow_speed = 2.2 * slow.slow_speed
+    dense_misranks = []
+    for seed in (300, 303, 305):
+        score = []
+        for policy in (slow, fast):
+            obs, _ = env.reset(seed=seed)
+            policy.reset()
+            total = dense = 0.0
+            for _ in range(100):
+                obs, reward, _, _, info = env.step(policy(obs))
+                total += reward
+                dense += info["reward_progress"] + info["reward_force"]
+            score.append((info["is_success"], total, dense))
+        (passed, slow_return, slow_dense), (fast_passed, fast_return, fast_dense) = score
+        assert passed and not fast_passed
+        assert slow_return > fast_return
+        dense_misranks.append(fast_dense > slow_dense)
+    assert sum(dense_misranks) >= 2
+
+
+def test_slide_observes_the_stroke_progress_its_score_depends_on():
+    """FingerSlide is Markov: its score depends on the stroke so far, and the observation carries that
+    tally, made from the sensors (the sensed normal force and x(q̄(θ)) at the score's own 250 Hz ticks).  It
+    follows the true tally of ``info`` up to sensor error: samples near the edge of the ±0.3 N band may be
+    counted differently, which moves the wiped distance by a few steps' travel (bound: 10 % of the stroke)
+    and the final in-band fraction by a few per cent (bound 0.05)."""
+    env = make("DLRHit/FingerSlide-v0", impedance_mode="variable")
+    u, layout = env.unwrapped, env.unwrapped.observation_layout
+    for name in ("index/tip_position", "goal", "normal_force_estimate", "stroke_start"):
+        assert name in layout
+    policy = POLICIES["DLRHit/FingerSlide-v0"](env)
+    for seed in (3, 4):
+        obs, _ = env.reset(seed=seed)
+        policy.reset()
+        np.testing.assert_allclose(obs[layout["stroke_start"]], u.start)
+        assert obs[layout["wiped_distance_estimate"]][0] == 0.0 == obs[layout["band_fraction_estimate"]][0]
+        for _ in range(100):
+            obs, _, _, _, info = env.step(policy(obs))
+            wiped = obs[layout["wiped_distance_estimate"]][0]
+            assert abs(wiped - info["wiped_distance"]) <= 0.1 * info["stroke_length"]
+        assert info["wiped_fraction"] > 0.8  # the stroke was wiped: the comparison covered a whole tally
+        assert abs(obs[layout["band_fraction_estimate"]][0] - info["band_fraction"]) <= 0.05
+
+
 def test_slide_stroke_fits_the_workspace():
     env = make("DLRHit/FingerSlide-v0")
     u = env.unwrapped

@@ -271,6 +271,27 @@ def test_sampled_contact_forces_are_the_solver_forces_on_the_finger():
         hand.run_sampled(0.1, 7)  # 500 ticks are not 7 equal parts
 
 
+def test_samples_carry_the_sensor_readings_of_their_ticks():
+    """The sensor side of run_sampled's samples is what the per-tick trace of the same run records at the
+    same ticks (encoders, torque sensors, x(q̄(θ))), and the sensed force of the last sample is the Hand's."""
+    twins = []
+    for _ in range(2):
+        hand = Hand(scene="wall", fingers=("index",), seed=3)
+        hand.set_target(hand.target - 0.015 * hand.surface.normal)
+        hand.run(0.3)
+        twins.append(hand)
+    samples = twins[0].run_sampled(0.1, 25)
+    trace = twins[1].run(0.1, record=True)
+    ticks = np.arange(19, 500, 20)
+    np.testing.assert_array_equal(samples.encoder, trace.encoder[ticks])
+    np.testing.assert_array_equal(samples.joint_torque, trace.joint_torque[ticks])
+    np.testing.assert_array_equal(samples.tip_theta, trace.tip_theta[ticks])
+    np.testing.assert_array_equal(samples.force[-1], twins[1].tip_force())
+    sensed = twins[0].sampled_force_estimates(samples)
+    np.testing.assert_array_equal(sensed[-1], twins[0].estimated_tip_force())
+    assert sensed[-1, 0] @ twins[0].surface.normal > 1.0
+
+
 def test_recorded_runs_replay_through_bare_mujoco_to_the_same_state():
     """Hand.recording keeps each run's start and torques; MuJoCo alone, fed those torques, lands on the same
     state (the referee of the throughput benchmarks)."""
@@ -291,8 +312,8 @@ def test_recorded_runs_replay_through_bare_mujoco_to_the_same_state():
 
 
 def _felt_stiffness(K_x: float) -> dict:
-    """Felt stiffness against the wall with 3 mm of x_d beyond it with frictionless motors and perfect sensors
-    (the spring path alone), with and without compensation, and the series-spring model (experiments.py)."""
+    """Felt stiffness against the wall facing the pad, x_d 6 mm beyond it, with frictionless motors and
+    perfect sensors (the spring path alone), with and without compensation, and the series-spring model."""
     p = HandParams()
     p = dataclasses.replace(p, drive=dataclasses.replace(p.drive, coulomb=(0.0, 0.0, 0.0)))
     return {k: v[0] for k, v in felt_stiffness([K_x], params=p, perfect_sensors=True).items()}
@@ -300,15 +321,25 @@ def _felt_stiffness(K_x: float) -> dict:
 
 @pytest.mark.parametrize("K_x", [300.0, 1000.0])
 def test_stiffness_compensation_removes_the_joint_springs_in_series(K_x):
-    """Without compensation the fingertip feels K_x in series with the joint springs; with it, K_x.  Both
-    runs share the contact point's offset from the pad site (a few %), so the compensated felt stiffness
-    divided by the uncompensated one's share of the series prediction is 1 (a 10 % error in J C Jᵀ moves it
-    by about 3 % at 1000 N/m)."""
+    """Without compensation the fingertip feels K_x in series with the joint springs (the series model
+    predicts what it feels); with it, K_x.  The springs take K_x·J C Jᵀ ≈ 7 % (300 N/m) and 24 % (1000 N/m)
+    of the compliance, so a 10 % error in J C Jᵀ moves the compensated ratio by 0.7 % and 2.4 %: the
+    1000 N/m case is the one that can tell.  What is left (about 1–2 %) is the compliance of the distal
+    coupling and of the contact, which the controller does not model."""
     felt = _felt_stiffness(K_x)
     plain, series, compensated = felt["plain"], felt["series"], felt["compensated"]
     assert series < 0.95  # the springs in series are there to compensate
-    assert 0.94 <= compensated <= 1.05
-    assert abs(compensated / (plain / series) - 1.0) < 0.015
+    assert abs(plain / series - 1.0) < 0.03
+    assert abs(compensated - 1.0) < 0.025
+
+
+def test_felt_stiffness_equals_the_command_with_motor_friction():
+    """The shipped plant (Coulomb friction on the motors, noisy sensors): at 300 and 1000 N/m the compensated
+    fingertip feels the command within 5 %; the friction that holds at rest (about ±0.15 N at the
+    fingertip) is the rest of the error at 1.8 N (300 N/m · 6 mm)."""
+    felt = felt_stiffness([300.0, 1000.0])
+    assert all(0.95 <= k <= 1.05 for k in felt["compensated"]), felt["compensated"]
+    assert all(k < 0.93 for k in felt["plain"]), felt["plain"]
 
 
 def test_stiffness_compensation_is_clamped_where_the_springs_cannot_follow():

@@ -7,7 +7,15 @@ import json
 import numpy as np
 import pytest
 
-from dlrhit_gym.seeds import bootstrap_interval, interquartile_mean, seed_statistics, train_seeds
+from dlrhit_gym.seeds import (
+    bootstrap_interval,
+    evaluate_runs,
+    interquartile_mean,
+    main,
+    seed_curves,
+    seed_statistics,
+    train_seeds,
+)
 
 SMOKE = {"learning_starts": 64, "batch_size": 32, "buffer_size": 2000}
 
@@ -41,6 +49,10 @@ def test_seeds_in_processes_give_the_serial_results(tmp_path):
     written = json.loads((tmp_path / "parallel" / "FingerPress-sac-seeds.json").read_text())
     assert written["seeds"] == [0, 1] and written["success"]["n"] == 2
     assert (tmp_path / "parallel" / "FingerPress-sac-s1" / "model.zip").exists()
+    assert (tmp_path / "parallel" / "FingerPress-sac-seeds.png").exists()
+    report = evaluate_runs("FingerPress", parallel["runs"], episodes=2, seed=1000, model="model.zip")
+    assert len(report["success_rate"]) == 2 and report["success"]["n"] == 2
+    assert report["median_run"] == parallel["runs"][int(np.argsort(report["success_rate"], kind="stable")[0])]
 
 
 @pytest.mark.rl
@@ -56,3 +68,25 @@ def test_bad_seeds_name_the_argument(tmp_path):
         train_seeds("FingerPress", [1, 1], root=tmp_path)
     with pytest.raises(ValueError, match="workers"):
         train_seeds("FingerPress", [1], root=tmp_path, workers=0)
+
+
+def test_curves_over_seeds_keep_the_shared_evaluations(tmp_path):
+    """Mean, worst and best seed at every evaluation step all runs have (a run cut short adds none)."""
+    runs = []
+    for k, (steps, succ) in enumerate([([10, 20, 30], [0.0, 0.5, 1.0]), ([10, 20], [0.2, 0.1])]):
+        run = tmp_path / f"s{k}"
+        run.mkdir()
+        successes = np.array([[1.0] * round(10 * p) + [0.0] * (10 - round(10 * p)) for p in succ])
+        np.savez(
+            run / "evaluations.npz", timesteps=np.array(steps), results=np.zeros((len(steps), 10)), successes=successes
+        )
+        runs.append(run)
+    c = seed_curves(runs)
+    assert c["timesteps"] == [10, 20]
+    np.testing.assert_allclose(c["mean"], [0.1, 0.3])
+    np.testing.assert_allclose(c["min"], [0.0, 0.1])
+    np.testing.assert_allclose(c["max"], [0.2, 0.5])
+    main(["--out", str(tmp_path / "curves"), "--group", "A", *map(str, runs), "--group", "B", str(runs[0])])
+    lines = (tmp_path / "curves.csv").read_text().splitlines()
+    assert lines[1:] == ["A,10,2,0.1,0,0.2", "A,20,2,0.3,0.1,0.5", "B,10,1,0,0,0", "B,20,1,0.5,0.5,0.5", "B,30,1,1,1,1"]
+    assert (tmp_path / "curves.png").stat().st_size > 1000

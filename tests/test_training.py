@@ -6,6 +6,7 @@ from __future__ import annotations
 import json
 from importlib import resources
 
+import gymnasium as gym
 import numpy as np
 import pytest
 
@@ -97,6 +98,17 @@ def test_short_cli_run_evaluates_checkpoints_and_reports(tmp_path, capsys):
     assert summary["steps"] == 200 and summary["final_evaluation"]["timesteps"] == 200
     res = evaluate("FingerReach", policy=out / "checkpoints" / "model_200_steps.zip", episodes=1)
     assert res["normalization"].endswith("model_vecnormalize_200_steps.pkl")  # the checkpoint's own statistics
+    # best_model.zip: the evaluation of the highest success rate, ties broken by return, the first of equals
+    ev = np.load(out / "evaluations.npz")
+    keys = list(zip(ev["successes"].mean(axis=1), ev["results"].mean(axis=1), strict=True))
+    best = ev["timesteps"][max(range(len(keys)), key=lambda i: (keys[i], -i))]
+    from stable_baselines3 import SAC
+
+    chosen = SAC.load(out / "best_model.zip", device="cpu").policy.state_dict()
+    saved = SAC.load(out / "checkpoints" / f"model_{best}_steps.zip", device="cpu").policy.state_dict()
+    assert all(np.array_equal(chosen[k].numpy(), saved[k].numpy()) for k in chosen)
+    res = evaluate("FingerReach", policy=out / "best_model.zip", episodes=1)
+    assert res["normalization"].endswith("best_vecnormalize.pkl")
 
 
 @pytest.mark.rl
@@ -148,7 +160,8 @@ def test_policy_of_another_task_is_a_short_clear_error():
     with pytest.raises(ValueError) as e:
         evaluate("FingerPress", policy=baseline_path("FingerReach"), episodes=1)
     msg = str(e.value)
-    assert "fits DLRHit/FingerReach-v0" in msg and "shape (27,)" in msg and "shape (29,)" in msg
+    press = gym.make("DLRHit/FingerPress-v0").observation_space.shape
+    assert "fits DLRHit/FingerReach-v0" in msg and "shape (27,)" in msg and f"shape {press}" in msg
     assert len(msg) < 600  # shapes, not the spaces' bound arrays
 
 
@@ -165,7 +178,7 @@ def test_shipped_baseline_reproduces_its_recorded_success_rate(task):
     observation statistics and the env reproduce what was recorded."""
     recorded = json.loads((resources.files("dlrhit_gym.agents") / task / "evaluation.json").read_text())
     n, n0 = 20, recorded["episodes"]
-    res = evaluate(task, baseline=True, episodes=n, seed=0)
+    res = evaluate(task, baseline=True, episodes=n, seed=recorded.get("seed", 0))
     p = recorded["success_rate"]
     sigma = np.sqrt(max(p * (1 - p), 0.05) * (1 / n - 1 / n0))  # a subsample of the recorded episodes
     assert abs(res["success_rate"] - p) <= 3 * sigma

@@ -36,9 +36,9 @@
   policy_kwargs: {net_arch: [128, 128]}
 
 "DLRHit/FingerSlide-v0":
-  n_timesteps: 100000
+  n_timesteps: 50000
   policy: MlpPolicy
-  env_kwargs: {impedance_mode: variable_kp}
+  env_kwargs: {impedance_mode: variable}
   normalize: {norm_obs: true, norm_reward: false}
   learning_rate: 0.001
   buffer_size: 300000

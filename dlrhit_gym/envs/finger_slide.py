@@ -28,17 +28,27 @@ class FingerSlideEnv(DLRHitEnv):
     fingers                   ("index",); scene "table"
     action                    3 / 6 / 9 in [−1, 1] (see :mod:`dlrhit_gym.envs.base`)
     observation               24 per finger (impedance) + ``goal`` (3, m) + ``target_force`` (1, N) +
-                              ``surface_normal`` (3) + ``normal_force_estimate`` (1, N, sensed)
+                              ``surface_normal`` (3) + ``normal_force_estimate`` (1, N, sensed) +
+                              ``stroke_start`` (3, m) + the stroke's progress so far, sensed:
+                              ``wiped_distance_estimate`` (1, m) and ``band_fraction_estimate`` (1)
     privileged extras         true fingertip position and force (3 + 3), ``surface_point`` (3),
                               ``normal_force`` (1, N, true)
-    reward                    −100 · max(d_goal, d_unwiped) − 2 · mean |F_n − F*| per step: d_goal the
-                              in-plane distance of the TRUE fingertip to the goal [m], d_unwiped =
-                              max(0, 0.8 L − wiped distance) the part of the required stroke not yet
-                              wiped in the force band (reaching the goal pays only once it was wiped
-                              there), the force error averaged over the step's 250 Hz samples (TRUE F_n)
+    reward                    −100 · max(d_goal, d_unwiped) − 2 · mean |F_n − F*| + 10 · success per step:
+                              d_goal the in-plane distance of the TRUE fingertip to the goal [m],
+                              d_unwiped = max(0, 0.8 L − wiped distance) the part of the required stroke
+                              not yet wiped in the force band (reaching the goal pays only once it was
+                              wiped there), the force error averaged over the step's 250 Hz samples (TRUE
+                              F_n), success = 1 while the success test passes (``success_reward``): the
+                              dense terms alone rank a faster stroke that misses the test above the
+                              scripted wipe that passes it
     success (``is_success``)  d_goal < 5 mm and |F_n − F*| < 0.3 N now, and since the first in-band sample
                               ≥ 90 % of the 250 Hz force samples within ±0.3 N, and ≥ 80 % of L travelled
                               (in-plane) between in-band samples — i.e. the stroke was wiped, not flown
+    Markov                    reward and success depend on the fingertip (``tip_position``), the force
+                              (``normal_force_estimate``), ``goal`` and the stroke so far: the progress
+                              components are the score's own tally (:class:`WipeTally`) over the sensed
+                              force and x(q̄(θ)) at the same 250 Hz ticks, so they follow ``info``'s
+                              ``wiped_distance`` and ``band_fraction`` up to sensor error
     episode                   4 s = 100 steps at 25 Hz; never terminates early
     info metrics              ``goal_distance`` (m), ``normal_force``, ``force_error`` (N), ``band_fraction``,
                               ``wiped_distance`` (m), ``wiped_fraction`` (of L), ``stroke_length`` (m),
@@ -66,6 +76,7 @@ class FingerSlideEnv(DLRHitEnv):
     # surface [E].  The rigid table makes the finger chatter above μ ≈ 0.25 (see ContactParams)
     contact_friction = 0.15
     default_target_interpolation = "linear"  # x_d ramps over each step: a 25 Hz step of x_d is a stick-slip jolt
+    success_reward = 10.0  # per step while the success test passes: without it a faster, sloppier stroke scores higher
     parameters = {
         "target_force_value": "normal force F* to hold [N]",
         "force_tolerance": "the force band ±[N]",
@@ -79,6 +90,7 @@ class FingerSlideEnv(DLRHitEnv):
         "max_turn": "stroke direction turned by up to this [rad]",
         "hover": "height of the fingertip above the start point at reset [m]",
         "contact_friction": "sliding friction of the table",
+        "success_reward": "reward per step while the success test passes",
     }
     camera_config = {"lookat": (0.12, 0.04, 0.12), "distance": 0.24, "azimuth": 135.0, "elevation": -25.0}
 
@@ -134,10 +146,8 @@ class FingerSlideEnv(DLRHitEnv):
         self.target_force = self.target_force_value
         self._normal_force = 0.0
         self._step_force_error = []
-        self._in_band = self._samples = 0
-        self._started = False
-        self._wiped = 0.0
-        self._last_band_xy = None
+        self._wipe = WipeTally()  # TRUE force and pad position: reward and success
+        self._sensed_wipe = WipeTally()  # sensed force and x(q̄(θ)): the observation
 
     def _before_step(self):
         self._step_force_error = []
@@ -145,19 +155,12 @@ class FingerSlideEnv(DLRHitEnv):
     def _on_samples(self, samples):
         fn = samples.force[:, 0, 2]
         self._normal_force = float(fn[-1])
-        error = np.abs(fn - self.target_force)
-        self._step_force_error.extend(error.tolist())
-        for band, xy in zip((error < self.force_tolerance).tolist(), samples.tip[:, 0, :2], strict=True):
-            if band:
-                self._started = True
-                if self._last_band_xy is not None:
-                    self._wiped += float(np.linalg.norm(xy - self._last_band_xy))
-                self._last_band_xy = xy
-            else:
-                self._last_band_xy = None
-            if self._started:
-                self._samples += 1
-                self._in_band += band
+        self._step_force_error.extend(np.abs(fn - self.target_force).tolist())
+        self._wipe.add(fn, samples.tip[:, 0, :2], self.target_force, self.force_tolerance)
+        normals = np.zeros((self.n, 3))
+        normals[0, 2] = 1.0
+        fn_hat = self.hand.sampled_force_estimates(samples, normals)[:, 0, 2]
+        self._sensed_wipe.add(fn_hat, samples.tip_theta[:, 0, :2], self.target_force, self.force_tolerance)
 
     def render_markers(self):
         return [(self.start, (0.9, 0.6, 0.1, 0.8)), (self.goal, (0.1, 0.8, 0.2, 0.8))]
@@ -170,6 +173,9 @@ class FingerSlideEnv(DLRHitEnv):
             "target_force": (self.target_force, 0.0, FORCE_BOUND),
             "surface_normal": (np.array([0.0, 0.0, 1.0]), -1.0, 1.0),
             "normal_force_estimate": (fn_hat, -FORCE_BOUND, FORCE_BOUND),
+            "stroke_start": (self.start, -POSITION_BOUND, POSITION_BOUND),
+            "wiped_distance_estimate": (self._sensed_wipe.wiped, 0.0, POSITION_BOUND),
+            "band_fraction_estimate": (self._sensed_wipe.band_fraction, 0.0, 1.0),
         }
 
     def _task_privileged_observation(self):
@@ -182,16 +188,22 @@ class FingerSlideEnv(DLRHitEnv):
         tip = self.hand.tip_position()[0]
         d = float(np.linalg.norm(tip[:2] - self.goal[:2]))
         fn, fs = self._normal_force, self.target_force
-        frac = self._in_band / self._samples if self._samples else 0.0
+        frac, wiped = self._wipe.band_fraction, self._wipe.wiped
         success = (
             d < self.goal_tolerance
             and abs(fn - fs) < self.force_tolerance
             and frac >= self.band_fraction_required
-            and self._wiped >= self.wiped_fraction_required * self.length
+            and wiped >= self.wiped_fraction_required * self.length
         )
-        unwiped = max(0.0, self.wiped_fraction_required * self.length - self._wiped)
+        unwiped = max(0.0, self.wiped_fraction_required * self.length - wiped)
         force_error = np.mean(self._step_force_error) if self._step_force_error else abs(fn - fs)
-        reward, terms = self.reward_from_terms({"progress": -100.0 * max(d, unwiped), "force": -2.0 * force_error})
+        reward, terms = self.reward_from_terms(
+            {
+                "progress": -100.0 * max(d, unwiped),
+                "force": -2.0 * force_error,
+                "success": self.success_reward * success,
+            }
+        )
         info = {
             **terms,
             "is_success": success,
@@ -199,12 +211,41 @@ class FingerSlideEnv(DLRHitEnv):
             "normal_force": fn,
             "force_error": fn - fs,
             "band_fraction": frac,
-            "wiped_distance": self._wiped,
-            "wiped_fraction": self._wiped / self.length,
+            "wiped_distance": wiped,
+            "wiped_fraction": wiped / self.length,
             "stroke_length": self.length,
             "target_force": fs,
         }
         return float(reward), False, info
+
+
+class WipeTally:
+    """The running score of a stroke over force samples: the fraction of samples within the force band since
+    the first in-band one, and the in-plane distance travelled between consecutive in-band samples."""
+
+    def __init__(self):
+        self.started = False
+        self.samples = self.in_band = 0
+        self.wiped = 0.0
+        self._last_xy: np.ndarray | None = None
+
+    @property
+    def band_fraction(self) -> float:
+        return self.in_band / self.samples if self.samples else 0.0
+
+    def add(self, normal_force: np.ndarray, xy: np.ndarray, target: float, tolerance: float) -> None:
+        """Samples of the normal force (S,) [N] and the fingertip's in-plane position (S,2) [m]."""
+        for band, p in zip((np.abs(normal_force - target) < tolerance).tolist(), xy, strict=True):
+            if band:
+                self.started = True
+                if self._last_xy is not None:
+                    self.wiped += float(np.linalg.norm(p - self._last_xy))
+                self._last_xy = p
+            else:
+                self._last_xy = None
+            if self.started:
+                self.samples += 1
+                self.in_band += band
 
 
 def park_objects(env: DLRHitEnv, bodies, keep: int | None = None) -> None:
