@@ -4,7 +4,8 @@ extra, a dataset also the data extra).
 Three parts, each optional through ``agents/configs/<task>.toml``'s ``[demos]`` table:
 
 * **symmetric sampling** (RLPD, Ball et al. 2023): the demonstrations stay in a buffer of their own, and a
-  fixed ``fraction`` of every batch comes from them (:class:`DemoReplayBuffer`);
+  fixed ``fraction`` of every batch comes from them (:class:`DemoReplayBuffer`; :class:`DemoHerReplayBuffer`
+  beside hindsight relabelling for the goal-conditioned HandReach);
 * a **cloned warm start**: before the first environment step the actor is fitted to the demonstrated actions
   for ``warm_start_steps`` gradient steps (the observation normaliser first set from the demonstrations);
 * a **behaviour-cloning term** in the actor loss, ``weight`` · max(1, mean |Q|) · |tanh(μ(s)) − a|² on a
@@ -24,10 +25,12 @@ from dataclasses import dataclass
 import gymnasium as gym
 import numpy as np
 import torch as th
-from stable_baselines3.common.buffers import ReplayBuffer
+from stable_baselines3 import HerReplayBuffer
+from stable_baselines3.common.buffers import DictReplayBuffer, ReplayBuffer
 
 SETTINGS = ("episodes", "fraction", "warm_start_steps", "weight", "anneal_fraction")
-"""The keys of a config's ``[demos]`` table (commented there; ``anneal_fraction``: of the run's steps)."""
+"""The keys of a config's ``[demos]`` table (commented there; ``anneal_fraction``: of the run's steps); an
+optional ``[demos.scripted]`` table sets attributes of the scripted controller that records them."""
 
 
 @dataclass(frozen=True)
@@ -35,8 +38,8 @@ class Demonstrations:
     """Transitions (N, ...) of demonstrated episodes: observations, next observations, actions in the env's
     action space, rewards, and whether the transition ended the episode by termination."""
 
-    observations: np.ndarray
-    next_observations: np.ndarray
+    observations: np.ndarray | dict[str, np.ndarray]
+    next_observations: np.ndarray | dict[str, np.ndarray]
     actions: np.ndarray
     rewards: np.ndarray
     terminations: np.ndarray
@@ -44,15 +47,22 @@ class Demonstrations:
 
     @classmethod
     def from_episodes(cls, episodes: list[dict]) -> Demonstrations:
-        """From episodes as :func:`dlrhit_gym.datasets.record_episode` returns them (flat observations)."""
+        """From episodes as :func:`dlrhit_gym.datasets.record_episode` returns them (flat observations, or
+        Dict observations as one array per key)."""
         if not episodes:
             raise ValueError("demonstrations need at least one episode")
-        if any(isinstance(ep["observations"], dict) for ep in episodes):
-            raise ValueError("demonstrations with Dict observations (HandReach) are not supported")
-        obs = [np.asarray(ep["observations"], np.float32) for ep in episodes]
+        if isinstance(episodes[0]["observations"], dict):
+            keys = list(episodes[0]["observations"])
+            obs = [{k: np.asarray(ep["observations"][k], np.float32) for k in keys} for ep in episodes]
+            observations = {k: np.concatenate([o[k][:-1] for o in obs]) for k in keys}
+            next_observations = {k: np.concatenate([o[k][1:] for o in obs]) for k in keys}
+        else:
+            obs = [np.asarray(ep["observations"], np.float32) for ep in episodes]
+            observations = np.concatenate([o[:-1] for o in obs])
+            next_observations = np.concatenate([o[1:] for o in obs])
         return cls(
-            observations=np.concatenate([o[:-1] for o in obs]),
-            next_observations=np.concatenate([o[1:] for o in obs]),
+            observations=observations,
+            next_observations=next_observations,
             actions=np.concatenate([np.asarray(ep["actions"], np.float32) for ep in episodes]),
             rewards=np.concatenate([np.asarray(ep["rewards"], np.float32) for ep in episodes]),
             terminations=np.concatenate([np.asarray(ep["terminations"], bool) for ep in episodes]),
@@ -63,18 +73,25 @@ class Demonstrations:
         return len(self.actions)
 
 
-def scripted_demonstrations(task: str, episodes: int, seed: int, env_kwargs: dict) -> Demonstrations:
-    """``episodes`` episodes (seeds ``seed``, ``seed + 1``, …) of ``task``'s scripted controller."""
+def scripted_demonstrations(
+    task: str, episodes: int, seed: int, env_kwargs: dict, policy_settings: dict | None = None
+) -> Demonstrations:
+    """``episodes`` episodes (seeds ``seed``, ``seed + 1``, …) of ``task``'s scripted controller, its class
+    attributes set from ``policy_settings`` (a config's ``[demos.scripted]`` table)."""
     import dlrhit_gym.envs  # noqa: F401
 
     from .datasets import record_episode
-    from .evaluation import make_actor
+    from .envs.scripted import scripted_policy
     from .training import env_id
 
     env = gym.make(env_id(task), **env_kwargs)
-    act = make_actor(task, env, None, env_kwargs)
+    policy = scripted_policy(env)
+    for name, value in (policy_settings or {}).items():
+        if name.startswith("_") or not hasattr(type(policy), name):
+            raise ValueError(f"[demos.scripted] sets {name!r}, not a setting of {type(policy).__name__}")
+        setattr(policy, name, value)
     try:
-        return Demonstrations.from_episodes([record_episode(env, act, seed + k) for k in range(episodes)])
+        return Demonstrations.from_episodes([record_episode(env, policy, seed + k) for k in range(episodes)])
     finally:
         env.close()
 
@@ -98,10 +115,9 @@ def dataset_demonstrations(dataset: str) -> Demonstrations:
     return Demonstrations.from_episodes(episodes)
 
 
-class DemoReplayBuffer(ReplayBuffer):
-    """SAC's replay buffer with the demonstrations beside it: ``demo_fraction`` of every batch is drawn from
-    them (normalised like the rest when the env normalises observations), the others from the agent's own
-    transitions."""
+class _DemoSampling:
+    """A replay buffer with the demonstrations beside it: ``demo_fraction`` of every batch is drawn from them
+    (normalised like the rest when the env normalises observations), the others from the buffer itself."""
 
     def __init__(self, *args, demonstrations: Demonstrations, demo_fraction: float = 0.5, **kwargs):
         super().__init__(*args, **kwargs)
@@ -109,11 +125,16 @@ class DemoReplayBuffer(ReplayBuffer):
             raise ValueError(f"demo_fraction must lie in [0, 1], got {demo_fraction}")
         self.demo_fraction = float(demo_fraction)
         d = demonstrations
-        self.demos = ReplayBuffer(len(d), self.observation_space, self.action_space, self.device, n_envs=1)
+        store = DictReplayBuffer if isinstance(d.observations, dict) else ReplayBuffer
+        self.demos = store(len(d), self.observation_space, self.action_space, self.device, n_envs=1)
+
+        def row(x, k):
+            return {key: v[k : k + 1] for key, v in x.items()} if isinstance(x, dict) else x[k : k + 1]
+
         for k in range(len(d)):
             self.demos.add(
-                d.observations[k : k + 1],
-                d.next_observations[k : k + 1],
+                row(d.observations, k),
+                row(d.next_observations, k),
                 d.actions[k : k + 1],
                 d.rewards[k : k + 1],
                 d.terminations[k : k + 1],
@@ -128,7 +149,23 @@ class DemoReplayBuffer(ReplayBuffer):
         if k == batch_size:
             return demo
         own = super().sample(batch_size - k, env)
-        return type(own)(*(None if a is None else th.cat([a, b]) for a, b in zip(own, demo, strict=True)))
+        return type(own)(*(_concatenate(a, b) for a, b in zip(own, demo, strict=True)))
+
+
+def _concatenate(a, b):
+    if a is None:
+        return None
+    return {k: th.cat([a[k], b[k]]) for k in a} if isinstance(a, dict) else th.cat([a, b])
+
+
+class DemoReplayBuffer(_DemoSampling, ReplayBuffer):
+    """SAC's replay buffer with the demonstrations beside it (:class:`_DemoSampling`)."""
+
+
+class DemoHerReplayBuffer(_DemoSampling, HerReplayBuffer):
+    """HER's replay buffer (goal-conditioned Dict observations: HandReach) with the demonstrations beside it:
+    the agent's own episodes are relabelled with hindsight goals, the demonstrations (which reach their goals)
+    are not."""
 
 
 def _demo_action_loss(actor, batch):
@@ -164,9 +201,10 @@ def cloning_scale(model, batch) -> float:
     return max(1.0, float(q.abs().mean()))
 
 
-def add_behaviour_cloning(model, weight: float, anneal_steps: int, batch_size: int) -> None:
+def add_behaviour_cloning(model, weight: float, anneal_steps: float, batch_size: int) -> None:
     """Add ``weight`` · :func:`cloning_scale` · |tanh(μ(s)) − a|² on a demonstration batch to SAC's actor
-    loss, the weight falling linearly to 0 at ``anneal_steps`` environment steps: the gradient is added to the
+    loss, the weight falling linearly to 0 at ``anneal_steps`` environment steps (``inf``: kept, as TD3+BC
+    keeps it): the gradient is added to the
     actor's just before each of its optimiser steps (SAC computes the actor loss, calls ``backward``, then
     ``step``)."""
     if weight <= 0 or anneal_steps <= 0:
@@ -185,12 +223,15 @@ def add_behaviour_cloning(model, weight: float, anneal_steps: int, batch_size: i
 
 
 def settings(task: str, algo: str, cfg: dict) -> dict:
-    """The ``[demos]`` table of ``task``'s config, checked, for ``algo`` (SAC without HER only)."""
-    if algo != "sac" or "her" in cfg:
-        raise ValueError(f"demos need SAC without HER (every task but HandReach); got {algo} on {task}")
+    """The ``[demos]`` table of ``task``'s config, checked, for ``algo`` (SAC, with HER where the config
+    has it)."""
+    if algo != "sac":
+        raise ValueError(f"demos need SAC (with HER for HandReach); got {algo} on {task}")
     s = dict(cfg.get("demos", {}))
-    if set(s) != set(SETTINGS):
+    if set(s) - {"scripted"} != set(SETTINGS):
         raise ValueError(f"the [demos] table of {task}'s config must set {list(SETTINGS)}, it sets {sorted(s)}")
     if not 0.0 <= float(s["fraction"]) <= 1.0:
         raise ValueError(f"[demos] fraction must lie in [0, 1], got {s['fraction']}")
+    if not float(s["anneal_fraction"]) >= 0.0:
+        raise ValueError(f"[demos] anneal_fraction must be >= 0 (inf: kept), got {s['anneal_fraction']}")
     return s

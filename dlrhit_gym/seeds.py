@@ -165,7 +165,8 @@ def write_seed_curves(groups: dict[str, Sequence[Path | str]], stem: Path | str,
             f"{label},{t},{len(runs)},{m:.4g},{lo:.4g},{hi:.4g}"
             for t, m, lo, hi in zip(c["timesteps"], c["mean"], c["min"], c["max"], strict=True)
         ]
-        (line,) = ax.plot(c["timesteps"], c["mean"], label=f"{label} (mean of {len(runs)} seeds)")
+        over = f"mean of {len(runs)} seeds" if len(runs) > 1 else "one seed"
+        (line,) = ax.plot(c["timesteps"], c["mean"], label=f"{label} ({over})")
         ax.fill_between(c["timesteps"], c["min"], c["max"], color=line.get_color(), alpha=0.2)
     ax.set_xlabel("environment steps")
     ax.set_ylabel("evaluation success rate")

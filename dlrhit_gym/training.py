@@ -346,10 +346,14 @@ def train(
         hyper["replay_buffer_kwargs"] = dict(cfg["her"])
     demo = _demonstrations(task, demo_settings, demos, demo_episodes, seed, kwargs, env) if demos else None
     if demo is not None:
-        from .demos import DemoReplayBuffer
+        from .demos import DemoHerReplayBuffer, DemoReplayBuffer
 
-        hyper["replay_buffer_class"] = DemoReplayBuffer
-        hyper["replay_buffer_kwargs"] = {"demonstrations": demo["data"], "demo_fraction": demo["fraction"]}
+        hyper["replay_buffer_class"] = DemoHerReplayBuffer if "her" in cfg else DemoReplayBuffer
+        hyper["replay_buffer_kwargs"] = {
+            **hyper.get("replay_buffer_kwargs", {}),
+            "demonstrations": demo["data"],
+            "demo_fraction": demo["fraction"],
+        }
     policy = "MultiInputPolicy" if isinstance(env.observation_space, gym.spaces.Dict) else "MlpPolicy"
     model = cls(policy, env, seed=seed, verbose=0, tensorboard_log=str(out / "tb"), device="cpu", **hyper)
     demo_summary = None
@@ -358,13 +362,15 @@ def train(
 
         batch = int(hyper.get("batch_size", 256))
         before, after = warm_start(model, int(demo["warm_start_steps"]), batch)
-        add_behaviour_cloning(model, float(demo["weight"]), int(demo["anneal_fraction"] * steps), batch)
+        add_behaviour_cloning(model, float(demo["weight"]), float(demo["anneal_fraction"]) * steps, batch)
         demo_summary = {
             "source": demos,
             "transitions": len(demo["data"]),
             "success_of_demonstrations": demo["data"].successes,
             "warm_start_action_mse": [before, after],
-            **{k: demo[k] for k in ("fraction", "warm_start_steps", "weight", "anneal_fraction")},
+            **{k: demo[k] for k in ("fraction", "warm_start_steps", "weight")},
+            "anneal_fraction": "inf" if math.isinf(demo["anneal_fraction"]) else demo["anneal_fraction"],
+            "scripted_settings": demo.get("scripted"),
         }
         say(
             f"demonstrations: {demos}, {len(demo['data'])} transitions (success {demo['data'].successes:.0%}); "
@@ -412,16 +418,23 @@ def _demonstrations(task, s, source, episodes, seed, env_kwargs, env) -> dict:
     n = int(episodes if episodes is not None else s["episodes"])
     if n < 1:
         raise ValueError(f"demo_episodes must be >= 1, got {n}")
-    data = scripted_demonstrations(task, n, 20_000 + seed, env_kwargs) if source == "scripted" else None
+    scripted = s.get("scripted")
+    data = scripted_demonstrations(task, n, 20_000 + seed, env_kwargs, scripted) if source == "scripted" else None
     if data is None:
         data = dataset_demonstrations(source)
-    if data.observations.shape[1:] != env.observation_space.shape or data.actions.shape[1:] != env.action_space.shape:
+    space = env.observation_space
+    spaces = dict(space.spaces) if isinstance(space, gym.spaces.Dict) else {None: space}
+    observed = data.observations if isinstance(data.observations, dict) else {None: data.observations}
+    shapes = {k: v.shape[1:] for k, v in observed.items()}
+    if shapes != {k: v.shape for k, v in spaces.items()} or data.actions.shape[1:] != env.action_space.shape:
         raise ValueError(
-            f"demos {source!r} have observations {data.observations.shape[1:]} and actions {data.actions.shape[1:]}, "
-            f"the env of {task} {env.observation_space.shape} and {env.action_space.shape}"
+            f"demos {source!r} have observations {shapes.get(None, shapes)} and actions {data.actions.shape[1:]}, "
+            f"the env of {task} {space} and {env.action_space.shape}"
         )
     if hasattr(env, "obs_rms"):
-        env.obs_rms.update(data.observations)
+        rms = env.obs_rms if isinstance(env.obs_rms, dict) else {None: env.obs_rms}
+        for k, r in rms.items():
+            r.update(observed[k])
     return {**s, "data": data}
 
 

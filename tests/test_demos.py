@@ -32,6 +32,23 @@ def test_scripted_demonstrations_are_the_scripted_episodes():
     assert not demos.terminations.any()  # time-limit ends bootstrap
 
 
+def test_the_config_sets_the_scripted_controller_that_records_them():
+    """HandReach's ``[demos.scripted]`` table puts x_d onto the goal at once (``move_steps = 1``): the recorded
+    action is then the same at every step, a function of the goal alone.  A setting the controller lacks is
+    refused."""
+    from dlrhit_gym.demos import scripted_demonstrations
+
+    cfg = load_config("HandReach")
+    assert cfg["demos"]["scripted"] == {"move_steps": 1}
+    demos = scripted_demonstrations("HandReach", 1, 0, cfg["env"], cfg["demos"]["scripted"])
+    np.testing.assert_array_equal(demos.actions, np.repeat(demos.actions[:1], len(demos), axis=0))
+    assert demos.successes == 1.0
+    default = scripted_demonstrations("HandReach", 1, 0, cfg["env"])
+    assert np.abs(default.actions[0] - default.actions[-1]).max() > 0.1  # the joint-space path moves x_d
+    with pytest.raises(ValueError, match="move_step"):
+        scripted_demonstrations("HandReach", 1, 0, cfg["env"], {"move_step": 1})
+
+
 def test_every_batch_holds_the_demonstration_share():
     import gymnasium as gym
 
@@ -58,20 +75,14 @@ def test_every_batch_holds_the_demonstration_share():
         DemoReplayBuffer(10, space, actions, "cpu", demonstrations=marked, demo_fraction=1.5)
 
 
+def _train_with_demonstrations(task: str, out, episodes: int):
+    """128 SAC steps of ``task`` with ``episodes`` scripted demonstrations (smoke settings)."""
+    kwargs = dict(steps=128, seed=0, out=out, eval_every=64, eval_episodes=1, progress_bar=False)
+    return train(task, "sac", algo_kwargs=SMOKE, demos="scripted", demo_episodes=episodes, **kwargs)
+
+
 def test_training_with_demonstrations_warm_starts_on_them(tmp_path):
-    out = train(
-        "FingerPress",
-        "sac",
-        steps=128,
-        seed=0,
-        out=tmp_path / "run",
-        eval_every=64,
-        eval_episodes=1,
-        progress_bar=False,
-        algo_kwargs=SMOKE,
-        demos="scripted",
-        demo_episodes=2,
-    )
+    out = _train_with_demonstrations("FingerPress", tmp_path / "run", 2)
     demo = json.loads((out / "summary.json").read_text())["demonstrations"]
     assert demo["source"] == "scripted" and demo["transitions"] == 150
     before, after = demo["warm_start_action_mse"]
@@ -79,16 +90,55 @@ def test_training_with_demonstrations_warm_starts_on_them(tmp_path):
     assert (out / "model.zip").exists()
 
 
-def test_demonstrations_need_sac_without_her(tmp_path):
-    with pytest.raises(ValueError, match="HER"):
-        train("HandReach", "sac", steps=64, out=tmp_path / "a", progress_bar=False, demos="scripted")
+def test_demonstrations_need_sac(tmp_path):
     with pytest.raises(ValueError, match="SAC"):
         train("FingerPress", "ppo", steps=64, out=tmp_path / "b", progress_bar=False, demos="scripted")
 
 
+def test_goal_conditioned_demonstrations_sit_beside_hindsight_replay(tmp_path):
+    """HandReach (Dict observations, SAC + HER): the demonstrations keep their share of every batch beside the
+    relabelled own transitions, and the warm start fits the actor to them."""
+    from dlrhit_gym.demos import DemoHerReplayBuffer, Demonstrations
+    from dlrhit_gym.training import make_vec_env
+
+    out = _train_with_demonstrations("HandReach", tmp_path / "run", 1)
+    demo = json.loads((out / "summary.json").read_text())["demonstrations"]
+    assert demo["transitions"] == 50 and demo["success_of_demonstrations"] == 1.0
+    before, after = demo["warm_start_action_mse"]
+    assert after < 0.1 * before
+
+    env = make_vec_env("HandReach", 1, 0, load_config("HandReach")["env"])
+    n, space = 50, env.observation_space
+    marked = Demonstrations(  # demonstrations carry 7s and a reward of 5, the agent's own episode its own
+        observations={k: np.full((n, *v.shape), 7.0, np.float32) for k, v in space.spaces.items()},
+        next_observations={k: np.full((n, *v.shape), 7.0, np.float32) for k, v in space.spaces.items()},
+        actions=np.zeros((n, *env.action_space.shape), np.float32),
+        rewards=np.full(n, 5.0, np.float32),
+        terminations=np.zeros(n, bool),
+        successes=1.0,
+    )
+    her = load_config("HandReach")["her"]
+    buf = DemoHerReplayBuffer(
+        200, space, env.action_space, env=env, device="cpu", demonstrations=marked, demo_fraction=0.25, **her
+    )
+    obs = env.reset()
+    for _ in range(50):  # one whole episode (TimeLimit 50 steps): HER samples only finished episodes
+        action = np.array([env.action_space.sample()])
+        next_obs, reward, done, infos = env.step(action)
+        buf.add(obs, next_obs, action, reward, done, infos)
+        obs = next_obs
+    batch = buf.sample(64)
+    from_demos = (batch.observations["desired_goal"][:, 0] == 7.0).numpy()
+    assert from_demos.sum() == 16
+    rewards = batch.rewards.numpy().ravel()
+    assert np.all(rewards[from_demos] == 5.0) and np.all(np.isin(rewards[~from_demos], (-1.0, 0.0)))
+    env.close()
+
+
 def test_the_cloning_term_pulls_the_actor_toward_the_demonstrations_until_annealed():
     """With SAC's own actor loss left out (zero gradient), each actor step is the cloning term's alone: the
-    demonstrated-action error falls while the weight is on, and nothing moves once it has annealed to 0."""
+    demonstrated-action error falls while the weight is on, and nothing moves once it has annealed to 0; with
+    ``anneal_steps`` inf it stays on."""
     import torch as th
 
     import dlrhit_gym.envs  # noqa: F401
@@ -114,6 +164,13 @@ def test_the_cloning_term_pulls_the_actor_toward_the_demonstrations_until_anneal
     held = error()
     actor_steps(20)
     assert error() == held
+
+    demos, model = _press_sac_with_demonstrations()  # anneal_steps inf: the term is kept
+    add_behaviour_cloning(model, weight=1.0, anneal_steps=float("inf"), batch_size=32)
+    model.num_timesteps = 10**9
+    start = error()
+    actor_steps(50)
+    assert error() < 0.5 * start
 
 
 @pytest.mark.rl

@@ -202,6 +202,40 @@ def test_reach_goals_are_reachable_postures():
         assert info["distance"] >= 0.01
 
 
+def test_reach_return_ranks_a_precise_reach_above_a_fast_one_that_stops_short():
+    """The return agrees with the success test: a reach that ramps x_d to the goal over 0.4 s and then
+    corrects the static error (the scripted policy) passes; a reach that throws x_d past the goal for three
+    steps and then holds it 2.2 mm beyond, misses.  The distance term alone ranks the fast one higher on these
+    seeds (it pays the approach more than the last millimetre), the success term makes the ranking right."""
+    env = make("DLRHit/FingerReach-v0", target_mode="absolute")
+    scripted = POLICIES["DLRHit/FingerReach-v0"](env)
+
+    def run(seed, precise):
+        obs, _ = env.reset(seed=seed)
+        scripted.reset()
+        start = obs[env.unwrapped.observation_layout["index/tip_position"]].copy()
+        goal = obs[env.unwrapped.observation_layout["goal"]].copy()
+        total = dense = 0.0
+        for k in range(1, 51):
+            if precise:
+                action = scripted(obs) if k >= 10 else scripted.action(obs, (start + k / 10 * (goal - start))[None])
+            else:
+                beyond = 0.0022 * (goal - start) / np.linalg.norm(goal - start)
+                action = scripted.action(obs, (2 * goal - start if k <= 3 else goal + beyond)[None])
+            obs, reward, _, _, info = env.step(action)
+            total += reward
+            dense += info["reward_distance"]
+        return info["is_success"], total, dense
+
+    dense_misranks = []
+    for seed in (0, 2, 3):
+        (passed, precise, precise_dense), (fast_passed, fast, fast_dense) = run(seed, True), run(seed, False)
+        assert passed and not fast_passed
+        assert precise > fast
+        dense_misranks.append(fast_dense > precise_dense)
+    assert sum(dense_misranks) >= 2
+
+
 def test_hand_reach_goals_are_collision_free_and_reward_is_vectorised():
     env = make("DLRHit/HandReach-v0")
     u = env.unwrapped

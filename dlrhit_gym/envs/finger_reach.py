@@ -19,7 +19,10 @@ class FingerReachEnv(DLRHitEnv):
                               :mod:`dlrhit_gym.envs.base`
     observation               24 per finger (impedance; 18 otherwise) + ``goal`` (3, m, world)
     privileged extras         true fingertip position (3) and contact force (3)
-    reward                    −100 · ‖x_tip − goal‖ (distance in cm, TRUE fingertip)
+    reward                    distance = −100 · ‖x_tip − goal‖ (distance in cm, TRUE fingertip), success =
+                              1 while the fingertip is within the success distance (``success_reward``):
+                              the distance alone ranks a fast reach that stops 2.2 mm short above a
+                              reach that passes the test after a 0.4 s approach
     success (``is_success``)  TRUE fingertip within 2 mm of the goal
     episode                   2 s = 50 steps at 25 Hz (TimeLimit); never terminates early
     info metrics              ``distance`` (true, m), ``sensed_distance`` (encoder-based, m), ``goal``
@@ -33,8 +36,10 @@ class FingerReachEnv(DLRHitEnv):
     episode_seconds = 2.0
     default_stiffness = 500.0
     success_distance = 0.002
+    success_reward = 1.0  # per step within the success distance: the distance alone pays speed over precision
     parameters = {
         "success_distance": "fingertip–goal distance of success [m]",
+        "success_reward": "reward per step within the success distance",
     }
     camera_config = {"lookat": (0.14, 0.045, 0.14), "distance": 0.28, "azimuth": 100.0, "elevation": -15.0}
 
@@ -60,9 +65,10 @@ class FingerReachEnv(DLRHitEnv):
     def _evaluate(self):
         d = float(np.linalg.norm(self.hand.tip_position()[0] - self.goal))
         sensed = float(np.linalg.norm(self.hand.controller_tip_position()[0] - self.goal))
-        reward, terms = self.reward_from_terms({"distance": -100.0 * d})
+        success = d < self.success_distance
+        reward, terms = self.reward_from_terms({"distance": -100.0 * d, "success": self.success_reward * success})
         info = {
-            "is_success": d < self.success_distance,
+            "is_success": success,
             "distance": d,
             "sensed_distance": sensed,
             "goal": self.goal.copy(),
