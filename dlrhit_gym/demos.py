@@ -204,9 +204,8 @@ def cloning_scale(model, batch) -> float:
 def add_behaviour_cloning(model, weight: float, anneal_steps: float, batch_size: int) -> None:
     """Add ``weight`` · :func:`cloning_scale` · |tanh(μ(s)) − a|² on a demonstration batch to SAC's actor
     loss, the weight falling linearly to 0 at ``anneal_steps`` environment steps (``inf``: kept, as TD3+BC
-    keeps it): the gradient is added to the
-    actor's just before each of its optimiser steps (SAC computes the actor loss, calls ``backward``, then
-    ``step``)."""
+    keeps it): the gradient is added to the actor's just before each of its optimiser steps (SAC computes the
+    actor loss, calls ``backward``, then ``step``)."""
     if weight <= 0 or anneal_steps <= 0:
         return
     actor = model.actor

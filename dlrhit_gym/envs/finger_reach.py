@@ -21,7 +21,7 @@ class FingerReachEnv(DLRHitEnv):
     privileged extras         true fingertip position (3) and contact force (3)
     reward                    distance = −100 · ‖x_tip − goal‖ (distance in cm, TRUE fingertip), success =
                               1 while the fingertip is within the success distance (``success_reward``):
-                              the distance alone ranks a fast reach that stops 2.2 mm short above a
+                              the distance alone ranks a fast reach that ends 2.2 mm off above a
                               reach that passes the test after a 0.4 s approach
     success (``is_success``)  TRUE fingertip within 2 mm of the goal
     episode                   2 s = 50 steps at 25 Hz (TimeLimit); never terminates early
