@@ -30,7 +30,9 @@ from stable_baselines3.common.buffers import DictReplayBuffer, ReplayBuffer
 
 SETTINGS = ("episodes", "fraction", "warm_start_steps", "weight", "anneal_fraction")
 """The keys of a config's ``[demos]`` table (commented there; ``anneal_fraction``: of the run's steps); an
-optional ``[demos.scripted]`` table sets attributes of the scripted controller that records them."""
+optional ``[demos.scripted]`` table sets attributes of the scripted controller that records them, an optional
+``[demos.train]`` table the run's :data:`TRAIN_SETTINGS` with demonstrations (over the ``[train]`` table's)."""
+TRAIN_SETTINGS = ("steps", "eval_every", "eval_episodes")
 
 
 @dataclass(frozen=True)
@@ -227,8 +229,10 @@ def settings(task: str, algo: str, cfg: dict) -> dict:
     if algo != "sac":
         raise ValueError(f"demos need SAC (with HER for HandReach); got {algo} on {task}")
     s = dict(cfg.get("demos", {}))
-    if set(s) - {"scripted"} != set(SETTINGS):
+    if set(s) - {"scripted", "train"} != set(SETTINGS):
         raise ValueError(f"the [demos] table of {task}'s config must set {list(SETTINGS)}, it sets {sorted(s)}")
+    if set(s.get("train", {})) - set(TRAIN_SETTINGS):
+        raise ValueError(f"[demos.train] may set {list(TRAIN_SETTINGS)}, it sets {sorted(s['train'])}")
     if not 0.0 <= float(s["fraction"]) <= 1.0:
         raise ValueError(f"[demos] fraction must lie in [0, 1], got {s['fraction']}")
     if not float(s["anneal_fraction"]) >= 0.0:

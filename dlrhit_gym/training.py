@@ -273,7 +273,7 @@ def train(
     ``batch_size`` are fitted to ``steps`` (:func:`ppo_rollout`).  ``verbose`` prints the plan and any
     adjustment.  ``demos`` ("scripted": ``demo_episodes`` episodes of the scripted controller, seeds 20 000 +
     ``seed`` on; or a Minari dataset id) trains SAC with demonstrations (:mod:`dlrhit_gym.demos`, settings
-    from the config's ``[demos]`` table)."""
+    from the config's ``[demos]`` table; its ``[demos.train]`` table, if any, sets the steps and evaluations)."""
     task = task_name(task)
     if algo not in ALGOS:
         raise ValueError(f"algo must be one of {ALGOS}, got {algo!r}")
@@ -288,6 +288,11 @@ def train(
     cls = _algo_class(algo)
     cfg = load_config(task)
     run = cfg.get("train", {})
+    if demos:  # checked before anything is made or written
+        from .demos import settings
+
+        demo_settings = settings(task, algo, cfg)
+        run = {**run, **demo_settings.get("train", {})}
     steps = int(steps if steps is not None else run.get("steps", 50_000))
     if steps < 1:
         raise ValueError(f"steps must be >= 1, got {steps}")
@@ -302,10 +307,6 @@ def train(
     if eval_episodes < 1:
         raise ValueError(f"eval_episodes must be >= 1, got {eval_episodes}")
     hyper = {**cfg.get(algo, {}), **(algo_kwargs or {})}
-    if demos:  # checked before anything is made or written
-        from .demos import settings
-
-        demo_settings = settings(task, algo, cfg)
     notes = []
     if algo == "ppo":
         n_steps, batch_size = hyper.get("n_steps", 2048), hyper.get("batch_size", 64)

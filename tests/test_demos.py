@@ -90,6 +90,24 @@ def test_training_with_demonstrations_warm_starts_on_them(tmp_path):
     assert (out / "model.zip").exists()
 
 
+def test_the_demos_train_table_sets_the_run_with_demonstrations(tmp_path, monkeypatch):
+    """``[demos.train]`` overrides ``[train]`` (steps, evaluations) for runs with demonstrations only; a key it
+    may not set is refused, naming the accepted ones."""
+    import dlrhit_gym.training as training
+
+    cfg = load_config("FingerPress")
+    cfg["demos"]["train"] = {"steps": 240, "eval_every": 48, "eval_episodes": 1}
+    monkeypatch.setattr(training, "load_config", lambda task: cfg)
+    kwargs = dict(seed=0, algo_kwargs=SMOKE, progress_bar=False, demo_episodes=1)
+    out = train("FingerPress", "sac", out=tmp_path / "demos", demos="scripted", **kwargs)
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["requested_steps"] == 240 and summary["final_evaluation"]["episodes"] == 1
+    assert list(np.load(out / "evaluations.npz")["timesteps"]) == [48, 96, 144, 192, 240]
+    cfg["demos"]["train"] = {"learning_rate": 1e-3}
+    with pytest.raises(ValueError, match="eval_every"):
+        train("FingerPress", "sac", out=tmp_path / "bad", demos="scripted", **kwargs)
+
+
 def test_demonstrations_need_sac(tmp_path):
     with pytest.raises(ValueError, match="SAC"):
         train("FingerPress", "ppo", steps=64, out=tmp_path / "b", progress_bar=False, demos="scripted")

@@ -77,3 +77,12 @@ def test_threaded_sb3_vec_env_equals_dummy_vec_env():
                 np.testing.assert_array_equal(x["terminal_observation"], y["terminal_observation"])
     threaded.close()
     dummy.close()
+
+
+def test_vector_throughput_benchmark_times_both_modes_in_alternating_chunks():
+    from dlrhit_gym.bench.vector_throughput import vector_steps_per_second
+
+    row = vector_steps_per_second("DLRHit/FingerReach-v0", num_envs=2, steps=4, chunk=2)
+    assert row["sync"] > 0 and row["native"] > 0 and np.isfinite(row["speedup"]) and row["speedup"] > 0
+    with pytest.raises(ValueError, match="chunk"):
+        vector_steps_per_second("DLRHit/FingerReach-v0", num_envs=2, steps=4, chunk=5)

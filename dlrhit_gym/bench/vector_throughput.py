@@ -1,12 +1,16 @@
 """Env steps per second of N hands: Gymnasium's ``SyncVectorEnv`` against the native vector env
 (:mod:`dlrhit_gym.envs.vector`, the kernels on a thread pool), for N = 1, 2, 4, in the same run.
 
-The two are timed in alternation (sync, native, sync, ...) over the same seeded random actions, autoresets
-included, and each keeps its best repeat: on a shared (virtual) machine the second core is not always
-there, and alternating lets both modes meet the same conditions.  Beside them, the machine's own ceiling
-(:func:`thread_ceiling`): two threads of compiled bare physics (no Python, no hand-off) against one.
+The two are timed in alternation over the same seeded random actions, autoresets included: short chunks
+(``--chunk`` vector steps), sync then native, then native then sync, and so on.  On a shared (virtual)
+machine the speed of the cores moves within seconds (the second vCPU is not always there); chunks that short
+let both modes meet the same conditions, and the speed-up is the median over the chunk pairs of the ratio of
+their times (the steps/s are from the total times).  Keeping each mode's best long repeat instead compares
+two different moments of the machine, and read anything from 1.0× to 1.8× for the same code.  Beside
+them, the machine's own ceiling (:func:`thread_ceiling`): two threads of compiled bare physics (no Python,
+no hand-off) against one.
 
-    python benchmarks/vector_throughput.py [--tasks DLRHit/FingerReach-v0 ...] [--steps 200] [--envs 1 2 4]
+    python benchmarks/vector_throughput.py [--tasks DLRHit/FingerReach-v0 ...] [--steps 600] [--chunk 20] [--envs 1 2 4]
 """
 
 from __future__ import annotations
@@ -27,25 +31,32 @@ MODES = {"sync": "sync", "native": "vector_entry_point"}
 TASKS = ["DLRHit/FingerReach-v0", "DLRHit/FingerPress-v0", "DLRHit/HandReach-v0"]
 
 
-def vector_steps_per_second(env_id: str, num_envs: int, steps: int, repeats: int = 5) -> dict[str, float]:
-    """Best of ``repeats`` per mode: env steps (all envs together) per second over ``steps`` vector steps."""
+def vector_steps_per_second(env_id: str, num_envs: int, steps: int, chunk: int = 20) -> dict[str, float]:
+    """Env steps (all envs together) per second of each mode over ``steps`` vector steps, timed in
+    alternating chunks of ``chunk`` vector steps (the order flips every pair), and ``speedup``: the median
+    over the chunk pairs of sync time / native time."""
+    if chunk < 1 or steps < chunk:
+        raise ValueError(f"chunk must be >= 1 and at most steps ({steps}), got {chunk}")
     envs = {mode: gym.make_vec(env_id, num_envs=num_envs, vectorization_mode=m) for mode, m in MODES.items()}
     rng = np.random.default_rng(0)
-    actions = rng.uniform(-1, 1, (steps, *envs["sync"].action_space.shape)).astype(np.float32)
+    n_chunks = steps // chunk
+    actions = rng.uniform(-1, 1, (n_chunks, chunk, *envs["sync"].action_space.shape)).astype(np.float32)
     for v in envs.values():
         v.reset(seed=0)
-        for a in actions[:5]:  # compile and warm up
+        for a in actions[0, :5]:  # compile and warm up
             v.step(a)
-    best = dict.fromkeys(envs, 0.0)
-    for _ in range(repeats):
-        for mode, v in envs.items():
+    seconds = {mode: np.zeros(n_chunks) for mode in envs}
+    for k in range(n_chunks):
+        for mode in MODES if k % 2 == 0 else reversed(MODES):
+            v = envs[mode]
             t0 = time.perf_counter()
-            for a in actions:
+            for a in actions[k]:
                 v.step(a)
-            best[mode] = max(best[mode], steps * num_envs / (time.perf_counter() - t0))
+            seconds[mode][k] = time.perf_counter() - t0
     for v in envs.values():
         v.close()
-    return best
+    rate = {mode: n_chunks * chunk * num_envs / t.sum() for mode, t in seconds.items()}
+    return {**rate, "speedup": float(np.median(seconds["sync"] / seconds["native"]))}
 
 
 def thread_ceiling(env_id: str, steps: int, repeats: int = 5) -> float:
@@ -87,8 +98,9 @@ def main(argv: list[str] | None = None) -> list[dict]:
     ap = argparse.ArgumentParser(prog="python benchmarks/vector_throughput.py", description=__doc__.splitlines()[0])
     ap.add_argument("--tasks", nargs="+", default=TASKS)
     ap.add_argument("--envs", nargs="+", type=int, default=[1, 2, 4], help="numbers of envs N")
-    ap.add_argument("--steps", type=int, default=200, help="vector steps per repeat")
-    ap.add_argument("--repeats", type=int, default=5)
+    ap.add_argument("--steps", type=int, default=600, help="vector steps per mode")
+    ap.add_argument("--chunk", type=int, default=20, help="vector steps per timed chunk (the modes alternate)")
+    ap.add_argument("--repeats", type=int, default=5, help="repeats of the thread ceiling (best of)")
     args = ap.parse_args(argv)
     rows = []
     print(f"{os.cpu_count()} CPUs")
@@ -96,11 +108,10 @@ def main(argv: list[str] | None = None) -> list[dict]:
     print(head + " 2-thread ceiling (bare physics) |")
     print(f"|{'-' * 26}|{'-' * 4}|{'-' * 14}|{'-' * 16}|{'-' * 10}|{'-' * 33}|")
     for env_id in args.tasks:
-        ceiling = thread_ceiling(env_id, args.steps // 2, args.repeats)
+        ceiling = thread_ceiling(env_id, 100, args.repeats)
         for n in args.envs:
-            best = vector_steps_per_second(env_id, n, args.steps, args.repeats)
-            sync, native = best["sync"], best["native"]
-            row = {"task": env_id, "num_envs": n, "sync": sync, "native": native, "speedup": native / sync}
-            rows.append({**row, "thread_ceiling": ceiling})
-            print(f"| {env_id:<24} | {n:>2} | {sync:12.0f} | {native:14.0f} | {native / sync:8.2f} | {ceiling:31.2f} |")
+            r = vector_steps_per_second(env_id, n, args.steps, args.chunk)
+            rows.append({"task": env_id, "num_envs": n, **r, "thread_ceiling": ceiling})
+            cells = f"{r['sync']:12.0f} | {r['native']:14.0f} | {r['speedup']:8.2f} | {ceiling:31.2f}"
+            print(f"| {env_id:<24} | {n:>2} | {cells} |")
     return rows
