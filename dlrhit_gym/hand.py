@@ -19,13 +19,11 @@ import os
 import warnings
 from collections.abc import Iterator
 from contextlib import contextmanager
-from dataclasses import dataclass
-from typing import NamedTuple
 
 import mujoco
 import numpy as np
 
-from . import _kernel, stability
+from . import _kernel, kernel_args, stability
 from .force_estimate import force_estimates
 from .friction import FrictionParams, load_friction_params
 from .kinematics import L_INV, FingerChains, joint_compliance
@@ -33,79 +31,13 @@ from .mjcf import MOTORS, SCENES, TIMESTEP
 from .model import HandIndex, load_model, validate_fingers
 from .observer import ekf_initial_state
 from .params import COUPLING, DISTAL_MAP, FINGERS, HandParams
+from .records import ContactSamples, RunRecord, SimulationUnstable, Surface, Trace
 from .sensors import TorqueNoise
 
 OBSERVERS = ("ekf", "fd")
 MAX_SPRING_SHARE = 0.8  # stiffness compensation: the largest share of the fingertip compliance left to the springs
 PHYSICS_HZ = round(1.0 / TIMESTEP)
 _BAD_WARNINGS = [int(getattr(mujoco.mjtWarning, f"mjWARN_BAD{x}")) for x in ("QACC", "QVEL", "QPOS")]
-
-
-class SimulationUnstable(RuntimeError):
-    """The simulation diverged; the hand must be reset.  ``reason`` says how."""
-
-    def __init__(self, reason: str):
-        super().__init__(reason)
-        self.reason = reason
-
-
-@dataclass(frozen=True)
-class Surface:
-    """A planar contact surface: a point on it and its unit normal toward the fingers (world frame)."""
-
-    point: np.ndarray
-    normal: np.ndarray
-
-
-@dataclass(frozen=True)
-class Trace:
-    """Per-tick record of :meth:`Hand.run` (``record=True``), sampled at each control tick before its
-    physics step (so sensor values, commands and true state belong together); motor arrays are (T, n, 3)."""
-
-    time: np.ndarray  # (T,) s
-    tip: np.ndarray  # (T, n, 3) true fingertip pad
-    tip_theta: np.ndarray  # (T, n, 3) the controller's x(q̄(θ)) from encoder readings
-    target: np.ndarray  # (T, n, 3) filtered x_d
-    velocity: np.ndarray  # true motor velocity
-    velocity_estimate: np.ndarray
-    viscous_estimate: np.ndarray
-    coulomb_estimate: np.ndarray
-    motor_torque: np.ndarray  # τ_m applied from this tick to the next
-    joint_torque: np.ndarray  # torque-sensor readings
-    encoder: np.ndarray  # encoder readings
-
-
-class RunRecord(NamedTuple):
-    """One run of the Hand inside :meth:`Hand.recording`: the state it started from and its per-tick trace."""
-
-    start: mujoco.MjData  # a copy of the data at the start of the run
-    trace: Trace
-
-
-class ContactSamples(NamedTuple):
-    """TRUE fingertip contact forces sampled by :meth:`Hand.run_sampled` at the end of evenly spaced ticks,
-    and what the sensors read at the same ticks (for estimates a robot could make:
-    :meth:`Hand.sampled_force_estimates`)."""
-
-    force: np.ndarray  # (S, n, 3) [N], world frame, acting on the finger
-    tip: np.ndarray  # (S, n, 3) [m] fingertip pad site
-    tip_theta: np.ndarray  # (S, n, 3) [m] the controller's fingertip x(q̄(θ)) from the encoders
-    encoder: np.ndarray  # (S, n, 3) [rad] encoder readings
-    joint_torque: np.ndarray  # (S, n, 3) [N·m] torque-sensor readings τ_s
-
-
-def _joint_space_inertia(b_scaled: np.ndarray) -> np.ndarray:
-    """Lᵀ diag(B_θ) L (n,3,3) of every finger from the motors' scaled inertias (3n,): the motor part of M̄."""
-    L = COUPLING
-    out = np.zeros((b_scaled.size // 3, 3, 3))
-    for f in range(out.shape[0]):
-        for a in range(3):
-            for b in range(3):
-                acc = 0.0
-                for k in range(3):  # the kernel's former summation order: bit-identical
-                    acc += L[k, a] * b_scaled[3 * f + k] * L[k, b]
-                out[f, a, b] = acc
-    return out
 
 
 def _as_float_array(value, name: str, shape: tuple[int, ...], broadcast: bool = False) -> np.ndarray:
@@ -185,7 +117,7 @@ class Hand:
         self.control_hz = control_hz
         self.n_sub = int(round(n_sub))
         self.dt = 1.0 / control_hz
-        self._damping_every(params.controller.damping_design_hz)  # a bad value fails here, not at the first run
+        kernel_args.damping_every(control_hz, params.controller.damping_design_hz)  # a bad value fails here
         self.model = load_model(scene, self.fingers, params)
         self.data = mujoco.MjData(self.model)
         self.index = HandIndex.build(self.model, self.fingers)
@@ -290,7 +222,8 @@ class Hand:
         self._warnings = self._warning_count()
         self.unstable_reason: str | None = None
         # the kernel's named tuples: the plant's springs as they are at reset, the state arrays of this reset
-        self._plant, self._state, self._chains = self._kernel_plant(), self._kernel_state(), self.chains.compiled()
+        self._plant, self._state = kernel_args.plant(self), kernel_args.state(self)
+        self._chains = self.chains.compiled()
         self._constants = None  # built at the next run from the params then (a new params object rebuilds it)
         if self.scene != "free":
             self._place_default_surface()
@@ -451,94 +384,6 @@ class Hand:
         self._mode = _kernel.MODE_MOTOR_TORQUE
 
     # ------------------------------------------------------------------ simulation
-    def _kernel_plant(self) -> _kernel.Plant:
-        """The plant as the kernel takes it: views of MjData, indices, the springs and torque limits now."""
-        m, d, ix = self.model, self.data, self.index
-        lo, hi = m.actuator_ctrlrange[ix.actuator.ravel()].T
-        return _kernel.Plant(
-            m._address,
-            d._address,
-            self.n_sub,
-            d.qpos,
-            d.qvel,
-            d.ctrl,
-            d.xfrc_applied,
-            d.site_xpos,
-            d.xipos,
-            d.sensordata,
-            ix.motor_qpos,
-            ix.link_qpos,
-            ix.motor_dof,
-            ix.actuator,
-            ix.tip_site,
-            ix.distal_body,
-            ix.tip_force_adr,
-            np.ascontiguousarray(m.tendon_stiffness[ix.tendon].ravel()),
-            self._torque_gain,
-            self._torque_offset,
-            np.ascontiguousarray(lo),
-            np.ascontiguousarray(hi),
-        )
-
-    def _kernel_constants(self) -> _kernel.Constants:
-        """What the controller knows and how it is tuned (from ``params``)."""
-        s, o, c = self._sensor_model, self.params.observer, self.params.controller  # the nominal sensor model
-        res = 0.0 if s.perfect else s.encoder_resolution
-        r_meas = np.array([max(res * res / 12.0, 1e-14), max((0.0 if s.perfect else s.torque_noise) ** 2, 1e-10)])
-        q_proc = np.array([0.0, o.velocity_process, o.torque_process, o.viscous_process, o.coulomb_process])
-        tc = c.target_time_constant
-        alpha = 1.0 if tc <= 0 else self.dt / (tc + self.dt)
-        b_scaled = c.inertia_scale * self._b_motor
-        return _kernel.Constants(
-            self.dt,
-            COUPLING,
-            L_INV,
-            self._compliance,
-            self._b_motor,
-            b_scaled,
-            _joint_space_inertia(b_scaled),
-            c.singularity_damping,
-            res,
-            self.observer == "ekf",
-            q_proc,
-            r_meas,
-            o.sign_band,
-            self._fric_fixed,
-            self.friction_compensation,
-            alpha,
-            c.max_target_rate * self.dt,
-            self._damping_every(c.damping_design_hz),
-        )
-
-    def _damping_every(self, hz) -> int:
-        """Ticks between two damping designs at ``params.controller.damping_design_hz`` (at least every tick)."""
-        if not isinstance(hz, (int, float)) or not np.isfinite(hz) or hz <= 0:
-            raise ValueError(f"params.controller.damping_design_hz must be a positive number of Hz, got {hz!r}")
-        return max(1, int(round(self.control_hz / hz)))
-
-    def _kernel_state(self) -> _kernel.State:
-        """The controller's state arrays (updated in place by the kernel)."""
-        return _kernel.State(
-            self._ekf_x,
-            self._ekf_P,
-            self._theta_prev,
-            self._xd,
-            self._Kx,
-            self._xi,
-            self._qbar,
-            self._gq,
-            self._eig_warm,
-            self._vel_est,
-            self._tau_m_last,
-            self._tau_s,
-            self._x_theta,
-            self._D,
-            self._design_countdown,
-            self._command_queue,
-            self._queue_head,
-            self._ramp_tick,
-        )
-
     def run(self, duration: float, record: bool = False) -> Trace | None:
         """Advance ``duration`` simulated seconds; with ``record`` return a per-tick :class:`Trace`.
 
@@ -611,7 +456,7 @@ class Hand:
         noise = self._noise.take(n_ticks, 0.0 if s.perfect else s.torque_noise)
         n_log = n_ticks if keep else 0
         if self._constants is None or self._constants_for is not self.params:
-            self._constants, self._constants_for = self._kernel_constants(), self.params
+            self._constants, self._constants_for = kernel_args.constants(self), self.params
         cmd = _kernel.Command(
             self._mode,
             self._xd_cmd,

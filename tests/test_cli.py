@@ -65,7 +65,7 @@ def test_identified_parameters_reach_the_controller(tmp_path, capsys):
     import numpy as np
 
     import dlrhit_gym.envs  # noqa: F401
-    from dlrhit_gym import Hand
+    from dlrhit_gym import Hand, kernel_args
 
     path = tmp_path / "friction.json"
     main(["identify", "--duration", "3", "--out", str(path), "--json"])
@@ -73,7 +73,7 @@ def test_identified_parameters_reach_the_controller(tmp_path, capsys):
     stored = json.loads(path.read_text())["motors"]
     assert list(stored) == res["motors"] and [stored[m] for m in res["motors"]] == res["identified"]
     hand = Hand(fingers=("index",), seed=1, friction_params=path)
-    constants = hand._kernel_constants()
+    constants = kernel_args.constants(hand)
     np.testing.assert_array_equal(constants.b_motor, [p["inertia"] for p in res["identified"]])
     np.testing.assert_array_equal(constants.fric_fixed, [[p["viscous"], p["coulomb"]] for p in res["identified"]])
     assert not np.array_equal(constants.b_motor, np.asarray(hand.params.drive.inertia))  # not the plant's own

@@ -3,7 +3,10 @@ Arguments table of each task's docstring."""
 
 from __future__ import annotations
 
+import dataclasses
 import math
+
+import numpy as np
 
 
 def _fmt_default(value) -> str:
@@ -68,3 +71,21 @@ def arguments_table(cls) -> str:
     lines += [f"    {a:<{w[0]}}  {d:<{w[1]}}  {m}" for a, d, m in rows]
     lines.append(rule)
     return "\n".join(lines)
+
+
+def with_sensor_noise(params, sensor_noise):
+    """``params`` (a :class:`~dlrhit_gym.HandParams`) with the envs' ``sensor_noise`` argument applied: True (the
+    nominal sensors), False (perfect: no quantization, no noise) or a factor >= 0 on the torque-sensor noise."""
+    if isinstance(sensor_noise, (bool, np.bool_)):
+        perfect, noise_scale = not bool(sensor_noise), 1.0
+    else:
+        noise_scale = float(sensor_noise)
+        if not math.isfinite(noise_scale) or noise_scale < 0:
+            raise ValueError(f"sensor_noise must be True, False or a factor >= 0, got {sensor_noise!r}")
+        perfect = noise_scale == 0.0
+    sensors = dataclasses.replace(
+        params.sensors,
+        perfect=perfect or params.sensors.perfect,
+        torque_noise=params.sensors.torque_noise * noise_scale,
+    )
+    return dataclasses.replace(params, sensors=sensors)

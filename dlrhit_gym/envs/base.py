@@ -73,7 +73,6 @@ from __future__ import annotations
 
 import dataclasses
 import inspect
-import math
 
 import gymnasium as gym
 import numpy as np
@@ -83,8 +82,9 @@ from ..contacts import contact_forces
 from ..hand import ContactSamples, Hand, SimulationUnstable
 from ..params import DISTAL_MAP, HandParams
 from ..workspace import CollisionCheck, fingertip_box, joint_limits
-from .arguments import arguments_table, check_choice, positive, task_value, value_range
-from .controls import CONTROLS, POSITION_BOUND, make_control
+from .arguments import arguments_table, check_choice, positive, task_value, value_range, with_sensor_noise
+from .controls import CONTROLS, make_control
+from .observations import observation_layout
 from .randomization import ModelRandomizer
 from .rendering import SceneRenderer
 
@@ -93,16 +93,6 @@ TARGET_MODES = ("delta", "absolute")
 TARGET_INTERPOLATIONS = ("step", "linear")
 POLICY_HZ = 25.0  # env steps per simulated second by default
 RENDER_MODES = ("human", "rgb_array")
-
-FORCE_BOUND = 100.0  # N: ten times the hand's fingertip force
-FINGER_OBS_BOUNDS: dict[str, tuple[float, float]] = {
-    "motor_position": (-10.0, 10.0),  # rad (motor coordinates span about ±2.6 rad)
-    "motor_velocity": (-1e3, 1e3),  # rad/s: the Hand declares the simulation unstable beyond 1000 rad/s
-    "joint_torque": (-50.0, 50.0),  # N·m (motor torque limits 0.6–1.2 N·m)
-    "tip_position": (-POSITION_BOUND, POSITION_BOUND),
-    "tip_force": (-FORCE_BOUND, FORCE_BOUND),
-}
-TRUE_FINGER_BOUNDS = {"tip_position": POSITION_BOUND, "tip_force": FORCE_BOUND}  # privileged, ± these
 
 
 class DLRHitEnv(gym.Env):
@@ -242,22 +232,7 @@ class DLRHitEnv(gym.Env):
             "damping_ratio", params.controller.damping_ratio if damping_ratio is None else damping_ratio
         )
 
-        if isinstance(sensor_noise, (bool, np.bool_)):
-            perfect = not bool(sensor_noise)
-            noise_scale = 1.0
-        else:
-            noise_scale = float(sensor_noise)
-            if not math.isfinite(noise_scale) or noise_scale < 0:
-                raise ValueError(f"sensor_noise must be True, False or a factor >= 0, got {sensor_noise!r}")
-            perfect = noise_scale == 0.0
-        params = dataclasses.replace(
-            params,
-            sensors=dataclasses.replace(
-                params.sensors,
-                perfect=perfect or params.sensors.perfect,
-                torque_noise=params.sensors.torque_noise * noise_scale,
-            ),
-        )
+        params = with_sensor_noise(params, sensor_noise)
         self._nominal_params = params
         self.hand = Hand(
             scene=self.scene,
@@ -287,32 +262,15 @@ class DLRHitEnv(gym.Env):
         self.action_per_finger = self.controller.size
         self.action_space = spaces.Box(-1.0, 1.0, shape=(self.action_per_finger * self.n,), dtype=np.float32)
 
-        # --- observation layout
         # --- observation layout: the base's per-finger parts, then the task's named parts of one dry reset
         self._force_sampling(control_hz)
         self._reset_episode(np.random.default_rng(0), None)
-        cmd_lo, cmd_hi = zip(*self.controller.command_bounds, strict=True)
-        finger_parts = [*FINGER_OBS_BOUNDS.items(), ("command", (cmd_lo, cmd_hi))]
         task, privileged = self._task_observation(), self._task_privileged_observation() if self.privileged else {}
-        parts = [
-            (f"{f}/{c}", lo, hi, 3 if c != "command" else len(cmd_lo))
-            for f in self.fingers
-            for c, (lo, hi) in finger_parts
-        ]
-        parts += [(k, lo, hi, int(np.size(v))) for k, (v, lo, hi) in task.items()]
-        if self.privileged:
-            parts += [(f"{f}/true_{c}", -b, b, 3) for f in self.fingers for c, b in TRUE_FINGER_BOUNDS.items()]
-            parts += [(k, lo, hi, int(np.size(v))) for k, (v, lo, hi) in privileged.items()]
-        self.observation_layout: dict[str, slice] = {}
-        lows, highs, pos = [], [], 0
-        for name, lo, hi, size in parts:
-            self.observation_layout[name] = slice(pos, pos + size)
-            lows.append(np.broadcast_to(np.asarray(lo, float), (size,)))
-            highs.append(np.broadcast_to(np.asarray(hi, float), (size,)))
-            pos += size
+        self.observation_layout, self.obs_low, self.obs_high = observation_layout(
+            self.fingers, self.controller.command_bounds, task, privileged if self.privileged else None
+        )
         self._task_names, self._privileged_names = tuple(task), tuple(privileged)
-        self.obs_size = pos
-        self.obs_low, self.obs_high = np.concatenate(lows), np.concatenate(highs)
+        self.obs_size = self.obs_low.size
         self.observation_space = self._make_observation_space()
         self._needs_reset = True
 

@@ -4,7 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from .base import FORCE_BOUND, POSITION_BOUND, DLRHitEnv
+from .base import DLRHitEnv
+from .controls import POSITION_BOUND
+from .observations import FORCE_BOUND
 
 
 def rotate(v: np.ndarray, axis: np.ndarray, angle: float) -> np.ndarray:

@@ -6,7 +6,9 @@ import numpy as np
 
 from ..params import DISTAL_MAP
 from ..workspace import solve_ik
-from .base import FORCE_BOUND, POSITION_BOUND, DLRHitEnv
+from .base import DLRHitEnv
+from .controls import POSITION_BOUND
+from .observations import FORCE_BOUND
 
 
 class FingerSlideEnv(DLRHitEnv):

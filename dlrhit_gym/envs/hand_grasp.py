@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from .base import POSITION_BOUND, DLRHitEnv
+from .base import DLRHitEnv
+from .controls import POSITION_BOUND
 from .finger_slide import park_objects
 
 OBJECTS = ("sphere", "cylinder", "box")

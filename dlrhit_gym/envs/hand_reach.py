@@ -5,7 +5,8 @@ from __future__ import annotations
 import numpy as np
 from gymnasium import spaces
 
-from .base import POSITION_BOUND, DLRHitEnv, check_choice
+from .base import DLRHitEnv, check_choice
+from .controls import POSITION_BOUND
 
 REWARD_TYPES = ("sparse", "dense")
 
