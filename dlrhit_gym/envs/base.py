@@ -265,11 +265,12 @@ class DLRHitEnv(gym.Env):
         # --- observation layout: the base's per-finger parts, then the task's named parts of one dry reset
         self._force_sampling(control_hz)
         self._reset_episode(np.random.default_rng(0), None)
-        task, privileged = self._task_observation(), self._task_privileged_observation() if self.privileged else {}
+        task = self._task_observation()
+        privileged = self._task_privileged_observation() if self.privileged else None
         self.observation_layout, self.obs_low, self.obs_high = observation_layout(
-            self.fingers, self.controller.command_bounds, task, privileged if self.privileged else None
+            self.fingers, self.controller.command_bounds, task, privileged
         )
-        self._task_names, self._privileged_names = tuple(task), tuple(privileged)
+        self._task_names, self._privileged_names = tuple(task), tuple(privileged or ())
         self.obs_size = self.obs_low.size
         self.observation_space = self._make_observation_space()
         self._needs_reset = True
