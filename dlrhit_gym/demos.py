@@ -10,7 +10,12 @@ Three parts, each optional through ``agents/configs/<task>.toml``'s ``[demos]`` 
   for ``warm_start_steps`` gradient steps (the observation normaliser first set from the demonstrations);
 * a **behaviour-cloning term** in the actor loss, ``weight`` · max(1, mean |Q|) · |tanh(μ(s)) − a|² on a
   demonstration batch, annealed linearly to 0 over ``anneal_steps`` environment steps (as TD3+BC keeps the
-  actor near the data, and scaled as TD3+BC scales it: against −Q, whose size grows with the returns).
+  actor near the data, and scaled as TD3+BC scales it: against −Q, whose size grows with the returns);
+* optionally (:data:`OPTIONAL_SETTINGS`) a **critic warm-up**: for the first ``critic_warmup_steps``
+  environment steps the actor learns from the cloning term alone while the critics learn the returns (an
+  untrained critic's action gradient is noise, and it pulls a cloned actor off the demonstrations, as in
+  AWAC's and Cal-QL's offline phase), and **observation statistics frozen** at the demonstrations'
+  (``freeze_normalizer``: a cloned actor sees what it was fitted on, not the exploration's).
 
 The demonstrations are episodes of the scripted controller, recorded on the spot (``--demos scripted``), or a
 Minari dataset of ``dlrhit-gym collect`` (``--demos dlrhit/finger-slide/scripted-v0``, found under
@@ -33,6 +38,9 @@ SETTINGS = ("episodes", "fraction", "warm_start_steps", "weight", "anneal_fracti
 optional ``[demos.scripted]`` table sets attributes of the scripted controller that records them, an optional
 ``[demos.train]`` table the run's :data:`TRAIN_SETTINGS` with demonstrations (over the ``[train]`` table's)."""
 TRAIN_SETTINGS = ("steps", "eval_every", "eval_episodes")
+OPTIONAL_SETTINGS = {"critic_warmup_steps": 0, "freeze_normalizer": False}
+"""Keys a ``[demos]`` table may set, with their defaults: the environment steps over which the actor learns
+from the cloning term alone, and whether the observation statistics stay the demonstrations'."""
 
 
 @dataclass(frozen=True)
@@ -203,18 +211,25 @@ def cloning_scale(model, batch) -> float:
     return max(1.0, float(q.abs().mean()))
 
 
-def add_behaviour_cloning(model, weight: float, anneal_steps: float, batch_size: int) -> None:
+def add_behaviour_cloning(
+    model, weight: float, anneal_steps: float, batch_size: int, critic_warmup_steps: int = 0
+) -> None:
     """Add ``weight`` · :func:`cloning_scale` · |tanh(μ(s)) − a|² on a demonstration batch to SAC's actor
     loss, the weight falling linearly to 0 at ``anneal_steps`` environment steps (``inf``: kept, as TD3+BC
     keeps it): the gradient is added to the actor's just before each of its optimiser steps (SAC computes the
-    actor loss, calls ``backward``, then ``step``)."""
-    if weight <= 0 or anneal_steps <= 0:
+    actor loss, calls ``backward``, then ``step``).  Before ``critic_warmup_steps`` environment steps SAC's
+    own actor gradient is dropped first, so that the actor learns from the cloning term alone."""
+    if critic_warmup_steps < 0:
+        raise ValueError(f"critic_warmup_steps must be >= 0, got {critic_warmup_steps}")
+    if (weight <= 0 or anneal_steps <= 0) and critic_warmup_steps == 0:
         return
     actor = model.actor
     step = actor.optimizer.step
 
     def step_with_cloning(*args, **kwargs):
-        w = weight * max(0.0, 1.0 - model.num_timesteps / anneal_steps)
+        if model.num_timesteps < critic_warmup_steps:
+            actor.optimizer.zero_grad()
+        w = weight * max(0.0, 1.0 - model.num_timesteps / anneal_steps) if anneal_steps > 0 else 0.0
         if w > 0:
             batch = model.replay_buffer.demos.sample(batch_size, model.get_vec_normalize_env())
             (w * cloning_scale(model, batch) * _demo_action_loss(actor, batch)).backward()
@@ -229,8 +244,17 @@ def settings(task: str, algo: str, cfg: dict) -> dict:
     if algo != "sac":
         raise ValueError(f"demos need SAC (with HER for HandReach); got {algo} on {task}")
     s = dict(cfg.get("demos", {}))
-    if set(s) - {"scripted", "train"} != set(SETTINGS):
-        raise ValueError(f"the [demos] table of {task}'s config must set {list(SETTINGS)}, it sets {sorted(s)}")
+    given = set(s) - {"scripted", "train"}
+    if not set(SETTINGS) <= given <= set(SETTINGS) | set(OPTIONAL_SETTINGS):
+        raise ValueError(
+            f"the [demos] table of {task}'s config must set {list(SETTINGS)} and may set "
+            f"{list(OPTIONAL_SETTINGS)}, it sets {sorted(given)}"
+        )
+    s = {**OPTIONAL_SETTINGS, **s}
+    if not int(s["critic_warmup_steps"]) >= 0:
+        raise ValueError(f"[demos] critic_warmup_steps must be >= 0, got {s['critic_warmup_steps']}")
+    if not isinstance(s["freeze_normalizer"], bool):
+        raise ValueError(f"[demos] freeze_normalizer must be true or false, got {s['freeze_normalizer']!r}")
     if set(s.get("train", {})) - set(TRAIN_SETTINGS):
         raise ValueError(f"[demos.train] may set {list(TRAIN_SETTINGS)}, it sets {sorted(s['train'])}")
     if not 0.0 <= float(s["fraction"]) <= 1.0:

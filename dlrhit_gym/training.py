@@ -363,13 +363,15 @@ def train(
 
         batch = int(hyper.get("batch_size", 256))
         before, after = warm_start(model, int(demo["warm_start_steps"]), batch)
-        add_behaviour_cloning(model, float(demo["weight"]), float(demo["anneal_fraction"]) * steps, batch)
+        warmup = int(demo["critic_warmup_steps"])
+        add_behaviour_cloning(model, float(demo["weight"]), float(demo["anneal_fraction"]) * steps, batch, warmup)
         demo_summary = {
             "source": demos,
             "transitions": len(demo["data"]),
             "success_of_demonstrations": demo["data"].successes,
             "warm_start_action_mse": [before, after],
-            **{k: demo[k] for k in ("fraction", "warm_start_steps", "weight")},
+            **{k: demo[k] for k in ("fraction", "warm_start_steps", "weight", "critic_warmup_steps")},
+            "freeze_normalizer": demo["freeze_normalizer"] and hasattr(env, "obs_rms"),
             "anneal_fraction": "inf" if math.isinf(demo["anneal_fraction"]) else demo["anneal_fraction"],
             "scripted_settings": demo.get("scripted"),
         }
@@ -413,7 +415,8 @@ def train(
 
 def _demonstrations(task, s, source, episodes, seed, env_kwargs, env) -> dict:
     """The demonstrations of ``source`` with the ``[demos]`` settings ``s``; the observation normaliser (if
-    any) starts from their statistics, so that the warm start fits the actor to what it will see."""
+    any) starts from their statistics, so that the warm start fits the actor to what it will see, and keeps
+    them where ``freeze_normalizer`` is set."""
     from .demos import dataset_demonstrations, scripted_demonstrations
 
     n = int(episodes if episodes is not None else s["episodes"])
@@ -436,6 +439,7 @@ def _demonstrations(task, s, source, episodes, seed, env_kwargs, env) -> dict:
         rms = env.obs_rms if isinstance(env.obs_rms, dict) else {None: env.obs_rms}
         for k, r in rms.items():
             r.update(observed[k])
+        env.training = not s["freeze_normalizer"]  # frozen: the statistics stay the demonstrations'
     return {**s, "data": data}
 
 

@@ -213,6 +213,64 @@ def test_the_cloning_term_grows_with_the_critics_scale():
     np.testing.assert_allclose(grads[40.0].numpy(), 40.0 * grads[0.5].numpy(), rtol=1e-4, atol=1e-9)  # float32
 
 
+def test_during_the_critic_warm_up_the_actor_learns_from_the_cloning_term_alone():
+    """Before ``critic_warmup_steps`` the gradient SAC's actor loss left on the parameters is dropped and the
+    step takes the cloning term's gradient alone; from then on the two add."""
+    import torch as th
+
+    import dlrhit_gym.envs  # noqa: F401
+    from dlrhit_gym.demos import add_behaviour_cloning
+
+    def gradient(num_timesteps: int, sac_gradient: float) -> th.Tensor:
+        demos, model = _press_sac_with_demonstrations()
+        taken = []
+        model.actor.optimizer.step = lambda *a, **k: taken.append(  # a dropped gradient is None: 0
+            th.cat([(th.zeros_like(p) if p.grad is None else p.grad).flatten() for p in model.actor.parameters()])
+        )
+        add_behaviour_cloning(model, 1.0, float("inf"), len(demos), critic_warmup_steps=100)
+        model.num_timesteps = num_timesteps
+        for p in model.actor.parameters():
+            p.grad = th.full_like(p, sac_gradient)  # what SAC's actor loss would have left
+        th.manual_seed(0)
+        model.actor.optimizer.step()
+        return taken[0]
+
+    cloning = gradient(0, 0.0)
+    assert float(cloning.abs().max()) > 0
+    np.testing.assert_array_equal(gradient(99, 3.0).numpy(), cloning.numpy())  # warming up: dropped
+    np.testing.assert_allclose(gradient(100, 3.0).numpy(), cloning.numpy() + 3.0, rtol=1e-6)  # then added
+    with pytest.raises(ValueError, match="critic_warmup_steps"):
+        add_behaviour_cloning(_press_sac_with_demonstrations()[1], 1.0, 1.0, 8, critic_warmup_steps=-1)
+
+
+@pytest.mark.parametrize("freeze", [True, False])
+def test_frozen_observation_statistics_stay_the_demonstrations(tmp_path, monkeypatch, freeze):
+    """``freeze_normalizer``: the observation normaliser is set from the demonstrations (their mean, up to
+    VecNormalize's prior count of 1e-4) and then learns nothing from the agent's own steps; without it the
+    agent's steps enter the statistics."""
+    import pickle
+
+    import dlrhit_gym.training as training
+    from dlrhit_gym.demos import scripted_demonstrations
+
+    cfg = load_config("FingerPress")
+    cfg["demos"].update(freeze_normalizer=freeze, critic_warmup_steps=64)
+    monkeypatch.setattr(training, "load_config", lambda task: cfg)
+    out = _train_with_demonstrations("FingerPress", tmp_path / "run", 1)
+    rms = pickle.loads((out / training.NORMALIZATION_FILE).read_bytes()).obs_rms
+    demos = scripted_demonstrations("FingerPress", 1, 20_000, cfg["env"])  # the run's: seed 20 000 + 0
+    summary = json.loads((out / "summary.json").read_text())["demonstrations"]
+    assert summary["freeze_normalizer"] is freeze and summary["critic_warmup_steps"] == 64
+    if freeze:
+        assert rms.count == pytest.approx(len(demos) + 1e-4)
+        np.testing.assert_allclose(rms.mean, demos.observations.mean(axis=0), rtol=1e-5, atol=1e-6)
+    else:
+        assert rms.count == pytest.approx(len(demos) + 1e-4 + 1 + 128)  # and the first reset, the 128 steps
+    cfg["demos"]["freeze_normalizer"] = "yes"
+    with pytest.raises(ValueError, match="freeze_normalizer"):
+        _train_with_demonstrations("FingerPress", tmp_path / "bad", 1)
+
+
 def _press_sac_with_demonstrations():
     """One scripted FingerPress episode and a small SAC drawing half of every batch from it."""
     import gymnasium as gym
