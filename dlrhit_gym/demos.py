@@ -15,7 +15,12 @@ Three parts, each optional through ``agents/configs/<task>.toml``'s ``[demos]`` 
   environment steps the actor learns from the cloning term alone while the critics learn the returns (an
   untrained critic's action gradient is noise, and it pulls a cloned actor off the demonstrations, as in
   AWAC's and Cal-QL's offline phase), and **observation statistics frozen** at the demonstrations'
-  (``freeze_normalizer``: a cloned actor sees what it was fitted on, not the exploration's).
+  (``freeze_normalizer``: a cloned actor sees what it was fitted on, not the exploration's), and **noise
+  injected** into the recorded episodes (``action_noise``; DART, Laskey et al. 2017): the scripted
+  controller's action plus Gaussian noise is executed and its own action is the label the actor is cloned
+  to, so the demonstrations visit the states a clone's small errors lead to, labelled with the
+  controller's corrections (with delta targets the errors add up along an episode, and in contact they
+  become force).
 
 The demonstrations are episodes of the scripted controller, recorded on the spot (``--demos scripted``), or a
 Minari dataset of ``dlrhit-gym collect`` (``--demos dlrhit/finger-slide/scripted-v0``, found under
@@ -38,9 +43,10 @@ SETTINGS = ("episodes", "fraction", "warm_start_steps", "weight", "anneal_fracti
 optional ``[demos.scripted]`` table sets attributes of the scripted controller that records them, an optional
 ``[demos.train]`` table the run's :data:`TRAIN_SETTINGS` with demonstrations (over the ``[train]`` table's)."""
 TRAIN_SETTINGS = ("steps", "eval_every", "eval_episodes")
-OPTIONAL_SETTINGS = {"critic_warmup_steps": 0, "freeze_normalizer": False}
+OPTIONAL_SETTINGS = {"critic_warmup_steps": 0, "freeze_normalizer": False, "action_noise": 0.0}
 """Keys a ``[demos]`` table may set, with their defaults: the environment steps over which the actor learns
-from the cloning term alone, and whether the observation statistics stay the demonstrations'."""
+from the cloning term alone, whether the observation statistics stay the demonstrations', and the standard
+deviation of the noise added to the executed actions of scripted demonstrations (action units)."""
 
 
 @dataclass(frozen=True)
@@ -54,6 +60,12 @@ class Demonstrations:
     rewards: np.ndarray
     terminations: np.ndarray
     successes: float  # fraction of the episodes that succeeded
+    labels: np.ndarray | None = None  # the demonstrator's own actions where noise was executed; None: ``actions``
+
+    @property
+    def cloning_targets(self) -> np.ndarray:
+        """The actions the actor is cloned to: the demonstrator's (``labels``), else the executed ones."""
+        return self.actions if self.labels is None else self.labels
 
     @classmethod
     def from_episodes(cls, episodes: list[dict]) -> Demonstrations:
@@ -77,17 +89,49 @@ class Demonstrations:
             rewards=np.concatenate([np.asarray(ep["rewards"], np.float32) for ep in episodes]),
             terminations=np.concatenate([np.asarray(ep["terminations"], bool) for ep in episodes]),
             successes=float(np.mean([bool(ep["infos"]["is_success"][-1]) for ep in episodes])),
+            labels=np.concatenate([np.asarray(ep["labels"], np.float32) for ep in episodes])
+            if "labels" in episodes[0]
+            else None,
         )
 
     def __len__(self) -> int:
         return len(self.actions)
 
 
+class NoisyExecution:
+    """A scripted controller whose actions are executed with Gaussian noise of standard deviation ``noise``
+    (clipped to the action space), its own actions kept in ``labels`` (this episode's, from the last
+    ``reset``)."""
+
+    def __init__(self, policy, noise: float, space: gym.spaces.Box, rng: np.random.Generator):
+        self.policy, self.noise, self.space, self.rng = policy, float(noise), space, rng
+        self.labels: list[np.ndarray] = []
+
+    def reset(self) -> None:
+        self.policy.reset()
+        self.labels = []
+
+    def __call__(self, obs) -> np.ndarray:
+        a = np.asarray(self.policy(obs), self.space.dtype)
+        self.labels.append(a)
+        noisy = a + self.rng.normal(0.0, self.noise, a.shape)
+        return np.clip(noisy, self.space.low, self.space.high).astype(self.space.dtype)
+
+
 def scripted_demonstrations(
-    task: str, episodes: int, seed: int, env_kwargs: dict, policy_settings: dict | None = None
+    task: str,
+    episodes: int,
+    seed: int,
+    env_kwargs: dict,
+    policy_settings: dict | None = None,
+    action_noise: float = 0.0,
 ) -> Demonstrations:
     """``episodes`` episodes (seeds ``seed``, ``seed + 1``, …) of ``task``'s scripted controller, its class
-    attributes set from ``policy_settings`` (a config's ``[demos.scripted]`` table)."""
+    attributes set from ``policy_settings`` (a config's ``[demos.scripted]`` table); with ``action_noise``
+    > 0 its actions are executed with that noise (:class:`NoisyExecution`, seeded by ``seed``) and its own
+    actions are the ``labels``."""
+    if not (np.isfinite(action_noise) and action_noise >= 0.0):
+        raise ValueError(f"action_noise must be a finite number >= 0, got {action_noise!r}")
     import dlrhit_gym.envs  # noqa: F401
 
     from .datasets import record_episode
@@ -101,7 +145,14 @@ def scripted_demonstrations(
             raise ValueError(f"[demos.scripted] sets {name!r}, not a setting of {type(policy).__name__}")
         setattr(policy, name, value)
     try:
-        return Demonstrations.from_episodes([record_episode(env, policy, seed + k) for k in range(episodes)])
+        if action_noise == 0.0:
+            return Demonstrations.from_episodes([record_episode(env, policy, seed + k) for k in range(episodes)])
+        act = NoisyExecution(policy, action_noise, env.action_space, np.random.default_rng(seed))
+        recorded = []
+        for k in range(episodes):
+            recorded.append(record_episode(env, act, seed + k))
+            recorded[-1]["labels"] = act.labels
+        return Demonstrations.from_episodes(recorded)
     finally:
         env.close()
 
@@ -150,6 +201,14 @@ class _DemoSampling:
                 d.terminations[k : k + 1],
                 [{}],
             )
+        self.demo_targets = th.as_tensor(d.cloning_targets, device=self.device)
+
+    def cloning_batch(self, batch_size: int | None, env=None):
+        """Demonstrated transitions with the actions the actor is cloned to (``cloning_targets``):
+        ``batch_size`` of them drawn as the buffer's own sampling draws them, or all (``None``)."""
+        n = self.demos.size()
+        inds = np.arange(n) if batch_size is None else np.random.randint(0, n, size=batch_size)  # noqa: NPY002 (SB3's own draw)
+        return self.demos._get_samples(inds, env=env)._replace(actions=self.demo_targets[inds])
 
     def sample(self, batch_size: int, env=None):
         k = int(round(batch_size * self.demo_fraction))
@@ -178,6 +237,15 @@ class DemoHerReplayBuffer(_DemoSampling, HerReplayBuffer):
     are not."""
 
 
+def unlink_demonstrations(model) -> None:
+    """Let ``model`` (its buffer built) name SB3's own buffer class and keyword arguments: SB3 saves both in
+    every ``model.zip``, and the demonstrations among the arguments made up nearly all of it (HandReach's
+    1500 episodes: 130 MB).  A saved model then loads with SB3's buffer, without the demonstrations."""
+    model.replay_buffer_class = HerReplayBuffer if isinstance(model.replay_buffer, HerReplayBuffer) else ReplayBuffer
+    own = {k: v for k, v in model.replay_buffer_kwargs.items() if k not in ("demonstrations", "demo_fraction")}
+    model.replay_buffer_kwargs = own
+
+
 def _demo_action_loss(actor, batch):
     mean, _, _ = actor.get_action_dist_params(batch.observations)
     return ((mean.tanh() - batch.actions) ** 2).mean()
@@ -187,12 +255,12 @@ def warm_start(model, steps: int, batch_size: int) -> tuple[float, float]:
     """Fit ``model``'s actor to the demonstrated actions for ``steps`` gradient steps (the model's replay
     buffer a :class:`DemoReplayBuffer`); returns the mean squared action error before and after, on the
     whole demonstration set."""
-    actor, demos, env = model.actor, model.replay_buffer.demos, model.get_vec_normalize_env()
-    everything = demos._get_samples(np.arange(demos.size()), env=env)
+    actor, buffer, env = model.actor, model.replay_buffer, model.get_vec_normalize_env()
+    everything = buffer.cloning_batch(None, env)
     with th.no_grad():
         before = float(_demo_action_loss(actor, everything))
     for _ in range(steps):
-        loss = _demo_action_loss(actor, demos.sample(batch_size, env))
+        loss = _demo_action_loss(actor, buffer.cloning_batch(batch_size, env))
         actor.optimizer.zero_grad()
         loss.backward()
         actor.optimizer.step()
@@ -231,7 +299,7 @@ def add_behaviour_cloning(
             actor.optimizer.zero_grad()
         w = weight * max(0.0, 1.0 - model.num_timesteps / anneal_steps) if anneal_steps > 0 else 0.0
         if w > 0:
-            batch = model.replay_buffer.demos.sample(batch_size, model.get_vec_normalize_env())
+            batch = model.replay_buffer.cloning_batch(batch_size, model.get_vec_normalize_env())
             (w * cloning_scale(model, batch) * _demo_action_loss(actor, batch)).backward()
         return step(*args, **kwargs)
 
@@ -253,6 +321,8 @@ def settings(task: str, algo: str, cfg: dict) -> dict:
     s = {**OPTIONAL_SETTINGS, **s}
     if not int(s["critic_warmup_steps"]) >= 0:
         raise ValueError(f"[demos] critic_warmup_steps must be >= 0, got {s['critic_warmup_steps']}")
+    if not (np.isfinite(float(s["action_noise"])) and float(s["action_noise"]) >= 0.0):
+        raise ValueError(f"[demos] action_noise must be a finite number >= 0, got {s['action_noise']!r}")
     if not isinstance(s["freeze_normalizer"], bool):
         raise ValueError(f"[demos] freeze_normalizer must be true or false, got {s['freeze_normalizer']!r}")
     if set(s.get("train", {})) - set(TRAIN_SETTINGS):

@@ -10,6 +10,7 @@ directory a single ``dlrhit-gym train`` would (``<root>/<task>-<algo>-s<seed>``)
 from __future__ import annotations
 
 import json
+import textwrap
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -171,7 +172,7 @@ def write_seed_curves(groups: dict[str, Sequence[Path | str]], stem: Path | str,
     ax.set_xlabel("environment steps")
     ax.set_ylabel("evaluation success rate")
     ax.set_ylim(-0.02, 1.02)
-    ax.set_title(f"{title} (band: worst to best seed)", fontsize=9)
+    ax.set_title(textwrap.fill(f"{title} (band: worst to best seed)", 70), fontsize=9)
     ax.legend(fontsize=8)
     stem.parent.mkdir(parents=True, exist_ok=True)
     stem.with_suffix(".csv").write_text("\n".join(rows) + "\n")

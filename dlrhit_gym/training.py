@@ -359,8 +359,9 @@ def train(
     model = cls(policy, env, seed=seed, verbose=0, tensorboard_log=str(out / "tb"), device="cpu", **hyper)
     demo_summary = None
     if demo is not None:
-        from .demos import add_behaviour_cloning, warm_start
+        from .demos import add_behaviour_cloning, unlink_demonstrations, warm_start
 
+        unlink_demonstrations(model)
         batch = int(hyper.get("batch_size", 256))
         before, after = warm_start(model, int(demo["warm_start_steps"]), batch)
         warmup = int(demo["critic_warmup_steps"])
@@ -370,7 +371,7 @@ def train(
             "transitions": len(demo["data"]),
             "success_of_demonstrations": demo["data"].successes,
             "warm_start_action_mse": [before, after],
-            **{k: demo[k] for k in ("fraction", "warm_start_steps", "weight", "critic_warmup_steps")},
+            **{k: demo[k] for k in ("fraction", "warm_start_steps", "weight", "critic_warmup_steps", "action_noise")},
             "freeze_normalizer": demo["freeze_normalizer"] and hasattr(env, "obs_rms"),
             "anneal_fraction": "inf" if math.isinf(demo["anneal_fraction"]) else demo["anneal_fraction"],
             "scripted_settings": demo.get("scripted"),
@@ -423,8 +424,9 @@ def _demonstrations(task, s, source, episodes, seed, env_kwargs, env) -> dict:
     if n < 1:
         raise ValueError(f"demo_episodes must be >= 1, got {n}")
     scripted = s.get("scripted")
-    data = scripted_demonstrations(task, n, 20_000 + seed, env_kwargs, scripted) if source == "scripted" else None
-    if data is None:
+    if source == "scripted":
+        data = scripted_demonstrations(task, n, 20_000 + seed, env_kwargs, scripted, float(s["action_noise"]))
+    else:
         data = dataset_demonstrations(source)
     space = env.observation_space
     spaces = dict(space.spaces) if isinstance(space, gym.spaces.Dict) else {None: space}

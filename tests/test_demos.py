@@ -75,6 +75,65 @@ def test_every_batch_holds_the_demonstration_share():
         DemoReplayBuffer(10, space, actions, "cpu", demonstrations=marked, demo_fraction=1.5)
 
 
+def test_injected_noise_is_executed_and_the_scripted_actions_are_the_labels():
+    """``action_noise`` (DART): the env steps the scripted action plus N(0, σ²) noise, clipped to [−1, 1];
+    the labels are what the scripted controller itself answers to the recorded observations (a fresh
+    controller fed them again); without noise the executed actions are the labels."""
+    import gymnasium as gym
+
+    import dlrhit_gym.envs  # noqa: F401
+    from dlrhit_gym.demos import scripted_demonstrations
+    from dlrhit_gym.envs.scripted import scripted_policy
+
+    kwargs = load_config("FingerPress").get("env", {})
+    sigma, steps = 0.05, 75
+    demos = scripted_demonstrations("FingerPress", episodes=2, seed=3, env_kwargs=kwargs, action_noise=sigma)
+    policy = scripted_policy(gym.make("DLRHit/FingerPress-v0", **kwargs))
+    for e in range(2):
+        policy.reset()
+        answers = [policy(o) for o in demos.observations[e * steps : (e + 1) * steps]]
+        # the recorded observations are float32: the answers agree to its rounding, far inside σ
+        np.testing.assert_allclose(answers, demos.labels[e * steps : (e + 1) * steps], atol=1e-4)
+    np.testing.assert_array_equal(demos.cloning_targets, demos.labels)
+    assert np.abs(demos.actions).max() <= 1.0
+    inside = np.abs(demos.labels) < 1.0 - 4 * sigma  # where clipping cannot have cut the noise
+    noise = (demos.actions - demos.labels)[inside]
+    assert noise.size > 500
+    assert np.std(noise) == pytest.approx(sigma, rel=0.1)
+    assert abs(np.mean(noise)) < 4 * sigma / np.sqrt(noise.size)
+    plain = scripted_demonstrations("FingerPress", episodes=1, seed=3, env_kwargs=kwargs)
+    assert plain.labels is None and plain.cloning_targets is plain.actions
+    with pytest.raises(ValueError, match="action_noise"):
+        scripted_demonstrations("FingerPress", episodes=1, seed=3, env_kwargs=kwargs, action_noise=-0.1)
+
+
+def test_the_actor_is_cloned_to_the_labels_the_critics_learn_the_executed_actions():
+    import gymnasium as gym
+
+    from dlrhit_gym.demos import Demonstrations, DemoReplayBuffer
+
+    space = gym.spaces.Box(-np.inf, np.inf, (4,), np.float32)
+    actions = gym.spaces.Box(-1.0, 1.0, (2,), np.float32)
+    n = 40
+    marked = Demonstrations(
+        observations=np.arange(4 * n, dtype=np.float32).reshape(n, 4),
+        next_observations=np.zeros((n, 4), np.float32),
+        actions=np.full((n, 2), -0.5, np.float32),  # executed
+        rewards=np.zeros(n, np.float32),
+        terminations=np.zeros(n, bool),
+        successes=1.0,
+        labels=np.tile(np.linspace(-1, 1, n, dtype=np.float32)[:, None], (1, 2)),  # the demonstrator's
+    )
+    buf = DemoReplayBuffer(100, space, actions, "cpu", demonstrations=marked, demo_fraction=1.0)
+    assert np.all(buf.sample(32).actions.numpy() == -0.5)
+    batch = buf.cloning_batch(32)
+    row = (batch.observations[:, 0].numpy() / 4).astype(int)  # which demonstration each sample is
+    np.testing.assert_array_equal(batch.actions.numpy(), marked.labels[row])
+    everything = buf.cloning_batch(None)
+    np.testing.assert_array_equal(everything.observations.numpy(), marked.observations)
+    np.testing.assert_array_equal(everything.actions.numpy(), marked.labels)
+
+
 def _train_with_demonstrations(task: str, out, episodes: int):
     """128 SAC steps of ``task`` with ``episodes`` scripted demonstrations (smoke settings)."""
     kwargs = dict(steps=128, seed=0, out=out, eval_every=64, eval_episodes=1, progress_bar=False)
@@ -87,7 +146,21 @@ def test_training_with_demonstrations_warm_starts_on_them(tmp_path):
     assert demo["source"] == "scripted" and demo["transitions"] == 150
     before, after = demo["warm_start_action_mse"]
     assert after < 0.1 * before  # the cloned warm start fits the demonstrated actions
-    assert (out / "model.zip").exists()
+    from stable_baselines3 import SAC
+    from stable_baselines3.common.buffers import ReplayBuffer
+
+    _assert_saved_without_demonstrations(out, ReplayBuffer)
+    assert type(SAC.load(out / "model.zip", device="cpu").replay_buffer) is ReplayBuffer
+
+
+def _assert_saved_without_demonstrations(out, buffer: type) -> None:
+    """The run's models name SB3's own buffer class ``buffer`` and hold none of the demonstrations."""
+    from stable_baselines3.common.save_util import load_from_zip_file
+
+    for name in ("model.zip", "best_model.zip"):
+        data, _, _ = load_from_zip_file(out / name, device="cpu")
+        assert data["replay_buffer_class"] is buffer
+        assert not {"demonstrations", "demo_fraction"} & set(data["replay_buffer_kwargs"])
 
 
 def test_the_demos_train_table_sets_the_run_with_demonstrations(tmp_path, monkeypatch):
@@ -124,6 +197,9 @@ def test_goal_conditioned_demonstrations_sit_beside_hindsight_replay(tmp_path):
     assert demo["transitions"] == 50 and demo["success_of_demonstrations"] == 1.0
     before, after = demo["warm_start_action_mse"]
     assert after < 0.1 * before
+    from stable_baselines3 import HerReplayBuffer
+
+    _assert_saved_without_demonstrations(out, HerReplayBuffer)
 
     env = make_vec_env("HandReach", 1, 0, load_config("HandReach")["env"])
     n, space = 50, env.observation_space
@@ -258,9 +334,13 @@ def test_frozen_observation_statistics_stay_the_demonstrations(tmp_path, monkeyp
     monkeypatch.setattr(training, "load_config", lambda task: cfg)
     out = _train_with_demonstrations("FingerPress", tmp_path / "run", 1)
     rms = pickle.loads((out / training.NORMALIZATION_FILE).read_bytes()).obs_rms
-    demos = scripted_demonstrations("FingerPress", 1, 20_000, cfg["env"])  # the run's: seed 20 000 + 0
+    noise = cfg["demos"].get("action_noise", 0.0)
+    demos = scripted_demonstrations(
+        "FingerPress", 1, 20_000, cfg["env"], action_noise=noise
+    )  # the run's: seed 20 000 + 0
     summary = json.loads((out / "summary.json").read_text())["demonstrations"]
     assert summary["freeze_normalizer"] is freeze and summary["critic_warmup_steps"] == 64
+    assert summary["action_noise"] == noise
     if freeze:
         assert rms.count == pytest.approx(len(demos) + 1e-4)
         np.testing.assert_allclose(rms.mean, demos.observations.mean(axis=0), rtol=1e-5, atol=1e-6)

@@ -320,7 +320,7 @@ def test_unstable_simulation_truncates_with_finite_observations():
     p = HandParams()
     absurd = dataclasses.replace(p, drive=dataclasses.replace(p.drive, stiffness=(1e5, 1e5, 1e5)))
     env = gym.make("DLRHit/FingerPress-v0", params=absurd, impedance_mode="variable_kp")
-    obs, _ = env.reset(seed=0)
+    obs, first_info = env.reset(seed=0)
     last = obs
     for _ in range(20):
         obs, reward, term, trunc, info = env.step(np.ones(env.action_space.shape, np.float32))
@@ -330,6 +330,9 @@ def test_unstable_simulation_truncates_with_finite_observations():
         last = obs
     assert trunc and not term
     assert "velocity" in info["sim_unstable"] or "finite" in info["sim_unstable"]
+    # the info keeps every step's keys (datasets record one list per key), its reward terms the last reward's
+    assert set(info) == set(first_info) | {"sim_unstable"} and not info["is_success"]
+    assert sum(v for k, v in info.items() if k.startswith("reward_")) == pytest.approx(reward)
     np.testing.assert_array_equal(obs, last)  # the last finite observation
     assert all(np.all(np.isfinite(v)) for v in info.values() if isinstance(v, np.ndarray))
     # stepping on without reset keeps answering (truncated) instead of crashing

@@ -286,6 +286,7 @@ class DLRHitEnv(gym.Env):
         self._needs_reset = True
         self._last_obs = np.zeros(self.obs_size)
         self._last_reward = 0.0
+        self._last_task_info: dict = {}
         self._steps = 0
 
     def _force_sampling(self, control_hz: float) -> None:
@@ -386,7 +387,7 @@ class DLRHitEnv(gym.Env):
         obs = self._get_obs()
         self._track()
         reward, _, info = self._evaluate()
-        self._last_obs, self._last_reward = _copy_obs(obs), reward
+        self._last_obs, self._last_reward, self._last_task_info = _copy_obs(obs), reward, info
         if self.render_mode == "human":
             self.render()
         return obs, self._info(info)
@@ -431,7 +432,7 @@ class DLRHitEnv(gym.Env):
             raise gym.error.ResetNeeded("Cannot call env.step() before calling env.reset()")
         a = self._check_action(action)
         if self._unstable is not None:
-            info = self._info({"is_success": False}, finite=False)
+            info = self._info({**self._last_task_info, "is_success": False}, finite=False)
             info["sim_unstable"] = self._unstable
             return _copy_obs(self._last_obs), self._last_reward, False, True, info
         self._apply_action(a)
@@ -445,13 +446,13 @@ class DLRHitEnv(gym.Env):
             obs = self._get_obs()
         except SimulationUnstable as e:
             self._unstable = e.reason
-            info = self._info({"is_success": False}, finite=False)
+            info = self._info({**self._last_task_info, "is_success": False}, finite=False)
             info["sim_unstable"] = e.reason
             return _copy_obs(self._last_obs), self._last_reward, False, True, info
         self._steps += 1
         self._track()
         reward, terminated, info = self._evaluate()
-        self._last_obs, self._last_reward = _copy_obs(obs), reward
+        self._last_obs, self._last_reward, self._last_task_info = _copy_obs(obs), reward, info
         if self.render_mode == "human":
             self.render()
         return obs, reward, bool(terminated), False, self._info(info)
