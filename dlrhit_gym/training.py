@@ -340,8 +340,12 @@ def train(
     if run.get("normalize_observations", False):  # running mean/std of the observations (SB3 VecNormalize)
         from stable_baselines3.common.vec_env import VecNormalize
 
+        from .normalization import scale_tallies_by_bounds
+
         env = VecNormalize(env, norm_obs=True, norm_reward=False)
         eval_env = VecNormalize(eval_env, norm_obs=True, norm_reward=False, training=False)  # synced by EvalCallback
+        layout, tallies = (env.get_attr(a, [0])[0] for a in ("observation_layout", "tally_components"))
+        scale_tallies_by_bounds(env, layout, tallies, env.observation_space)  # the tallies: by their bounds
     if algo == "sac" and "her" in cfg:
         hyper["replay_buffer_class"] = HerReplayBuffer
         hyper["replay_buffer_kwargs"] = dict(cfg["her"])

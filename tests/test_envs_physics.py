@@ -372,6 +372,68 @@ def test_slide_observes_the_stroke_progress_its_score_depends_on():
         assert abs(obs[layout["band_fraction_estimate"]][0] - info["band_fraction"]) <= 0.05
 
 
+def _tally_episode(env_id: str, hold_key: str, hold_name: str, seed: int, **kw) -> tuple[np.ndarray, dict, dict]:
+    """One scripted episode: per step, the observed hold tally minus ``min(info[hold_key], hold_seconds)``;
+    the last observation's components and the last info."""
+    env = make(env_id, **kw)
+    u, layout = env.unwrapped, env.unwrapped.observation_layout
+    policy = POLICIES[env_id](env)
+    obs, _ = env.reset(seed=seed, options={"target_force": 3.0} if "Press" in env_id else None)
+    policy.reset()
+    assert obs[layout[hold_name]][0] == 0.0 == obs[layout["peak_force_estimate"]][0]
+    errors, truncated = [], False
+    while not truncated:
+        obs, _, _, truncated, info = env.step(policy(obs))
+        errors.append(obs[layout[hold_name]][0] - min(info[hold_key], u.hold_seconds))
+    return np.abs(errors), {k: obs[sl] for k, sl in layout.items()}, info
+
+
+@pytest.mark.parametrize(
+    "env_id, hold_key, hold_name, peak_tolerance",
+    [
+        ("DLRHit/FingerPress-v0", "in_band_time", "hold_estimate", 0.05),
+        ("DLRHit/HandGrasp-v0", "held_time", "held_estimate", 0.15),
+    ],
+)
+def test_contact_tasks_observe_the_tallies_their_success_depends_on(env_id, hold_key, hold_name, peak_tolerance):
+    """FingerPress and HandGrasp are Markov: success needs the force held in the band (FingerPress) or the
+    object held (HandGrasp) for ``hold_seconds`` and no force above ``force_limit`` since reset; the
+    observation carries both tallies, made from the torque sensors' force estimate, each capped where
+    success stops caring.  The hold follows ``info`` up to sensor error (a sample near the band's edge counted
+    differently restarts one streak only: within 5 samples at 95 % of the steps, and at the end).  The peak
+    follows the TRUE peak within the estimate's error: 5 % for one finger along the known wall normal, 15 %
+    for the hand, whose estimate puts each contact at the pad point and averages a step's ticks (measured
+    1–2 % and 2–10 %); with the limit below the grip it stays at the limit."""
+    u = make(env_id).unwrapped
+    assert set(u.tally_components) == {hold_name, "peak_force_estimate"}
+    assert all(f"``{name}``" in type(u).__doc__ for name in u.tally_components)
+    for seed in (3, 4):
+        errors, obs, info = _tally_episode(env_id, hold_key, hold_name, seed)
+        assert info["is_success"], "the scripted policy fails: the comparison would not cover a full tally"
+        assert obs[hold_name][0] == u.hold_seconds  # saturated: the hold that success needs is observed
+        assert np.mean(errors <= 5 * u._sample_dt) >= 0.95 and errors[-1] <= 5 * u._sample_dt
+        assert abs(obs["peak_force_estimate"][0] - info["peak_force"]) <= peak_tolerance * info["peak_force"]
+        limit = info["peak_force"] / (1.0 + 2.0 * peak_tolerance)
+        _, low_obs, low_info = _tally_episode(env_id, hold_key, hold_name, seed, force_limit=limit)
+        assert not low_info["is_success"] and low_info["peak_force"] == info["peak_force"]  # the score, not the run
+        assert low_obs["peak_force_estimate"][0] == limit
+
+
+def test_press_band_streak_counts_the_samples_in_the_band_since_the_last_one_outside():
+    """``band_streak`` over a step's samples equals the sample-by-sample count (NaN counts as outside)."""
+    from dlrhit_gym.envs.finger_press import band_streak
+
+    rng = np.random.default_rng(0)
+    for _ in range(200):
+        force = rng.uniform(2.5, 3.5, size=int(rng.integers(1, 12)))
+        if rng.random() < 0.2:
+            force[rng.integers(force.size)] = np.nan
+        streak = start = int(rng.integers(0, 50))
+        for f in force:
+            streak = streak + 1 if abs(f - 3.0) < 0.25 else 0
+        assert band_streak(start, force, 3.0, 0.25) == streak
+
+
 def test_slide_stroke_fits_the_workspace():
     env = make("DLRHit/FingerSlide-v0")
     u = env.unwrapped

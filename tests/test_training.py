@@ -30,22 +30,27 @@ SMOKE = {
 }
 
 
-@pytest.mark.rl
-@pytest.mark.parametrize("algo", ALGOS)
-@pytest.mark.parametrize("task", TASKS)
-def test_smoke_training_runs_and_saves(task, algo, tmp_path):
-    out = train(
+def _smoke_train(task: str, algo: str, out):
+    """192 steps of ``algo`` on ``task`` with the small SMOKE settings, evaluated twice on one episode."""
+    return train(
         task,
         algo,
         steps=192,
         seed=0,
-        out=tmp_path,
+        out=out,
         eval_every=96,
         eval_episodes=1,
         progress_bar=False,
         algo_kwargs=SMOKE[algo],
         command="pytest",
     )
+
+
+@pytest.mark.rl
+@pytest.mark.parametrize("algo", ALGOS)
+@pytest.mark.parametrize("task", TASKS)
+def test_smoke_training_runs_and_saves(task, algo, tmp_path):
+    out = _smoke_train(task, algo, tmp_path)
     for name in ("model.zip", "evaluations.npz", "learning_curve.csv", "learning_curve.png", "command.txt"):
         assert (out / name).exists(), name
     assert any((out / "tb").iterdir())  # TensorBoard events
@@ -54,6 +59,27 @@ def test_smoke_training_runs_and_saves(task, algo, tmp_path):
     res = evaluate(task, policy=out / "model.zip", episodes=1, seed=5)
     assert 0.0 <= res["success_rate"] <= 1.0 and np.isfinite(res["mean_return"])
     assert res["metrics"]["motor_work_j"] >= 0.0
+
+
+@pytest.mark.rl
+def test_tallies_are_scaled_by_their_bounds_not_by_running_statistics(tmp_path):
+    """A trained policy sees FingerPress's hold and peak tallies on [0, 1] (0 at reset, 1 at a full hold and
+    at the force limit), whatever the exploration's statistics; the other components are standardised by
+    the run's running statistics (a finger's motor positions are not centred on 0 rad)."""
+    from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
+
+    out = _smoke_train("FingerPress", "sac", tmp_path)
+    env = gym.make("DLRHit/FingerPress-v0", **load_config("FingerPress")["env"])
+    u, layout = env.unwrapped, env.unwrapped.observation_layout
+    vn = VecNormalize.load(str(out / "vecnormalize.pkl"), DummyVecEnv([lambda: env]))
+    obs, _ = env.reset(seed=0)
+    full = obs.copy()
+    full[layout["hold_estimate"]], full[layout["peak_force_estimate"]] = u.hold_seconds, u.force_limit
+    scaled = vn.normalize_obs(np.stack([obs, full]))
+    for name in u.tally_components:
+        np.testing.assert_allclose(scaled[:, layout[name]].ravel(), [0.0, 1.0], atol=1e-6)
+    motor = layout["index/motor_position"]
+    assert np.all(np.abs(vn.obs_rms.mean[motor]) > 1e-3) and not np.allclose(vn.obs_rms.var[motor], 1.0)
 
 
 def test_goal_conditioned_task_uses_her():

@@ -150,6 +150,11 @@ class DLRHitEnv(gym.Env):
     force_sample_hz: float = 0.0  # > 0: sample true contact forces this often within a step (peak checks)
     default_target_interpolation: str = "step"  # of target_interpolation (TARGET_INTERPOLATIONS)
     camera_config: dict = {"lookat": (0.14, 0.03, 0.13), "distance": 0.3, "azimuth": 120.0, "elevation": -20.0}
+    tally_components: tuple[str, ...] = ()
+    """Observation components that tally the episode towards success (a hold time, a peak force), each
+    bounded by construction.  A policy that seldom completes a tally leaves its running statistics nearly
+    constant, and a completed one would then be standardised far out of range: ``dlrhit-gym train`` scales
+    these by their bounds instead (:mod:`dlrhit_gym.normalization`)."""
 
     def __init__(
         self,

@@ -15,6 +15,12 @@ def rotate(v: np.ndarray, axis: np.ndarray, angle: float) -> np.ndarray:
     return v * c + np.cross(axis, v) * s + axis * (axis @ v) * (1.0 - c)
 
 
+def band_streak(streak: int, force: np.ndarray, target: float, tolerance: float) -> int:
+    """The count of consecutive samples within ``target ± tolerance`` after ``force``'s samples, in order."""
+    out = np.flatnonzero(~(np.abs(force - target) < tolerance))  # NaN counts as out of the band
+    return streak + force.size if out.size == 0 else force.size - 1 - int(out[-1])
+
+
 class FingerPressEnv(DLRHitEnv):
     """Index finger and a rigid wall facing its pad; reach a target normal force and hold it.
 
@@ -29,7 +35,9 @@ class FingerPressEnv(DLRHitEnv):
     action                    3 / 6 / 9 in [−1, 1] (see :mod:`dlrhit_gym.envs.base`)
     observation               24 per finger (impedance) + ``target_force`` (1, N) + ``surface_normal``
                               (3, world, toward the finger) + ``normal_force_estimate`` (1, N: the sensed
-                              fingertip force along n)
+                              fingertip force along n) + ``hold_estimate`` (1, s: the sensed in-band streak,
+                              capped at ``hold_seconds``) + ``peak_force_estimate`` (1, N: the largest sensed F_n
+                              since reset, capped at ``force_limit``)
     privileged extras         true fingertip position and force (3 + 3), ``surface_point`` (3, m),
                               ``normal_force`` (1, N, true)
     reward                    −|F_n − F*| − 100 · gap − max(0, F_peak − 8 N) per step, gap = distance
@@ -40,6 +48,11 @@ class FingerPressEnv(DLRHitEnv):
     info metrics              ``normal_force`` (N), ``force_error`` (N), ``peak_force`` (N, episode max),
                               ``in_band_time`` (s of the current streak within ±0.25 N), ``target_force``,
                               ``gap`` (m)
+    Markov                    reward and success depend on F_n (``normal_force_estimate``), the gap (found
+                              by touch from ``index/tip_position``), the in-band streak up to
+                              ``hold_seconds`` (``hold_estimate``) and the peak F_n up to 8 N
+                              (``peak_force_estimate``); the tallies are made from the torque sensors'
+                              force estimate at the same 250 Hz ticks as the TRUE ones of success
     ========================  =============================================================================
 
     ``reset(options={"target_force": F})`` sets F* instead of drawing it.
@@ -57,6 +70,7 @@ class FingerPressEnv(DLRHitEnv):
     wall_distance = 0.011  # m, nominal pad–wall distance (the paper's Fig. 3)
     wall_shift = 0.004  # m, ± along the normal
     max_tilt = np.deg2rad(15.0)
+    tally_components = ("hold_estimate", "peak_force_estimate")
     parameters = {
         "force_range": "target normal force F* drawn from [N]",
         "force_tolerance": "the band |F_n − F*| of success [N]",
@@ -98,6 +112,8 @@ class FingerPressEnv(DLRHitEnv):
         self._peak = 0.0
         self._step_peak = 0.0
         self._streak = 0
+        self._sensed_peak = 0.0  # the tallies of the torque sensors' estimate: the observation
+        self._sensed_streak = 0
         self._normal_force = 0.0
         self._hold_samples = int(np.ceil(self.hold_seconds / self._sample_dt - 1e-9))
 
@@ -109,8 +125,12 @@ class FingerPressEnv(DLRHitEnv):
         self._normal_force = float(fn[-1])
         self._step_peak = max(self._step_peak, float(fn.max()))
         self._peak = max(self._peak, self._step_peak)
-        for in_band in np.abs(fn - self.target_force) < self.force_tolerance:
-            self._streak = self._streak + 1 if in_band else 0
+        self._streak = band_streak(self._streak, fn, self.target_force, self.force_tolerance)
+        normals = np.zeros((self.n, 3))
+        normals[0] = self.surface_normal
+        fn_hat = self.hand.sampled_force_estimates(samples, normals)[:, 0] @ self.surface_normal
+        self._sensed_peak = max(self._sensed_peak, float(fn_hat.max()))
+        self._sensed_streak = band_streak(self._sensed_streak, fn_hat, self.target_force, self.force_tolerance)
 
     def gap(self) -> float:
         """Distance between the fingertip capsule and the wall plane [m] (0 when touching)."""
@@ -126,6 +146,8 @@ class FingerPressEnv(DLRHitEnv):
             "target_force": (self.target_force, 0.0, FORCE_BOUND),
             "surface_normal": (self.surface_normal, -1.0, 1.0),
             "normal_force_estimate": (fn_hat, -FORCE_BOUND, FORCE_BOUND),
+            "hold_estimate": (min(self._sensed_streak * self._sample_dt, self.hold_seconds), 0.0, self.hold_seconds),
+            "peak_force_estimate": (min(self._sensed_peak, self.force_limit), 0.0, self.force_limit),
         }
 
     def _task_privileged_observation(self):

@@ -36,7 +36,10 @@ class HandGraspEnv(DLRHitEnv):
     action                    15 / 30 / 45 in [−1, 1] (see :mod:`dlrhit_gym.envs.base`)
     observation               24 per finger (impedance) + ``object_type`` (3, one-hot sphere/cylinder/box) +
                               ``object_size`` (3, half-extents m: r,r,r | r,r,h | x,y,z) + ``object_start``
-                              (3, m, the object's initial centre, as from vision) + ``time`` (1, s)
+                              (3, m, the object's initial centre, as from vision) + ``time`` (1, s) +
+                              ``held_estimate`` (1, s: how long ≥ 2 fingers have sensed contact since the
+                              drop, capped at ``hold_seconds``) + ``peak_force_estimate`` (1, N: the largest sensed
+                              fingertip force since reset, capped at ``force_limit``)
     privileged extras         true fingertip positions and forces (5 × (3 + 3)), ``object_position`` (3),
                               ``object_quat`` (4), ``object_velocity`` (6, linear then angular),
                               ``support_height`` (1, m)
@@ -51,6 +54,12 @@ class HandGraspEnv(DLRHitEnv):
     info metrics              ``held`` (bool), ``held_time`` (s), ``fingers_touching``, ``object_drop`` (m,
                               how far below its start), ``peak_force`` (N), ``support_dropped``,
                               ``pushed``, ``object_type``
+    Markov                    reward and success depend on the drop and push (scheduled: ``time``), the grasp
+                              (``*/joint_torque``, ``*/tip_force``), the object's displacement and the tallies
+                              of success: the held time up to ``hold_seconds`` (``held_estimate``) and the peak
+                              fingertip force up to 6 N (``peak_force_estimate``).  The tallies are made
+                              from the torque sensors' force estimate averaged over each step's 250 Hz ticks:
+                              a finger senses contact while it exceeds ``touch_force``; the peak is its largest
     ========================  =============================================================================
 
     ``reset(options={"object": "box"})`` picks the shape instead of drawing it.
@@ -74,6 +83,9 @@ class HandGraspEnv(DLRHitEnv):
     grip_below_top = 0.012  # m: cylinders and boxes are pinched this far below their top — a wall higher
     # up would meet the medial links first (9 mm radius against the fingertips' 7 mm)
     mass_range = (0.03, 0.1)  # kg
+    tally_components = ("held_estimate", "peak_force_estimate")
+    touch_force = 0.3  # N: a finger senses contact above this (in free motion the step-averaged estimate
+    # stays below 0.14 N, the scripted grasp's fingers press 1.6–2.3 N)
     parameters = {
         "drop_time": "when the support drops [s]",
         "drop_distance": "how far the support drops [m]",
@@ -85,6 +97,7 @@ class HandGraspEnv(DLRHitEnv):
         "max_fall": "the object may sink by at most this and count as held [m]",
         "lost_distance": "the displacement penalty saturates here [m]",
         "mass_range": "object mass drawn from [kg]",
+        "touch_force": "a finger senses contact above this step-averaged force estimate [N]",
     }
     open_posture = {"thumb": (-15.0, 35.0, 50.0), "other": (0.0, 10.0, 10.0)}  # deg: thumb tucked under the palm
     camera_config = {"lookat": (0.165, -0.005, 0.12), "distance": 0.3, "azimuth": 160.0, "elevation": -20.0}
@@ -158,6 +171,7 @@ class HandGraspEnv(DLRHitEnv):
         self._hold_steps = int(round(self.hold_seconds * self.policy_hz))
         self._peak = self._step_peak = 0.0
         self._held_steps = 0
+        self._sensed_peak, self._sensed_held_steps = 0.0, 0  # the tallies of the observation
         self.support_dropped = False
         self.pushed = False
 
@@ -177,6 +191,12 @@ class HandGraspEnv(DLRHitEnv):
         f = samples.force
         self._step_peak = max(self._step_peak, float(np.sqrt((f * f).sum(axis=-1).max())))
         self._peak = max(self._peak, self._step_peak)
+        f_hat = np.linalg.norm(self.hand.sampled_force_estimates(samples).mean(axis=0), axis=-1)  # averaged: the
+        # sensor noise of single ticks would lift the peak by about 0.4 N
+        self._sensed_peak = max(self._sensed_peak, float(f_hat.max()))
+        touching = int(np.sum(f_hat > self.touch_force))
+        held = touching >= 2 and self.support_dropped
+        self._sensed_held_steps = self._sensed_held_steps + 1 if held else 0
 
     def _object_contacts(self) -> tuple[int, bool]:
         """(fingers touching the object with any link, whether it touches anything outside the hand)."""
@@ -199,6 +219,8 @@ class HandGraspEnv(DLRHitEnv):
             "object_size": (self.object_half, 0.0, 0.1),
             "object_start": (self.object_start, -POSITION_BOUND, POSITION_BOUND),
             "time": (self.time, 0.0, 1e3),
+            "held_estimate": (min(self._sensed_held_steps * self.dt, self.hold_seconds), 0.0, self.hold_seconds),
+            "peak_force_estimate": (min(self._sensed_peak, self.force_limit), 0.0, self.force_limit),
         }
 
     def _task_privileged_observation(self):
