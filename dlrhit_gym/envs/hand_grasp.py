@@ -55,11 +55,14 @@ class HandGraspEnv(DLRHitEnv):
                               how far below its start), ``peak_force`` (N), ``support_dropped``,
                               ``pushed``, ``object_type``
     Markov                    reward and success depend on the drop and push (scheduled: ``time``), the grasp
-                              (``*/joint_torque``, ``*/tip_force``), the object's displacement and the tallies
-                              of success: the held time up to ``hold_seconds`` (``held_estimate``) and the peak
+                              (``*/joint_torque``, ``*/tip_force``, ``*/tip_position``) and the tallies of
+                              success: the held time up to ``hold_seconds`` (``held_estimate``) and the peak
                               fingertip force up to 6 N (``peak_force_estimate``).  The tallies are made
                               from the torque sensors' force estimate averaged over each step's 250 Hz ticks:
-                              a finger senses contact while it exceeds ``touch_force``; the peak is its largest
+                              a finger senses contact while it exceeds ``touch_force``; the peak is its largest.
+                              Not sensed: the object's pose (from the fingertips while it is held; the
+                              displacement term and the 2 cm of "held" read it) and its contacts with
+                              anything but the hand — ``privileged=True`` adds the pose
     ========================  =============================================================================
 
     ``reset(options={"object": "box"})`` picks the shape instead of drawing it.
