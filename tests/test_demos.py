@@ -286,7 +286,8 @@ def test_the_cloning_term_grows_with_the_critics_scale():
         th.manual_seed(0)
         model.actor.optimizer.step()
         grads[q] = th.cat([p.grad.flatten() for p in model.actor.parameters() if p.grad is not None])
-    np.testing.assert_allclose(grads[40.0].numpy(), 40.0 * grads[0.5].numpy(), rtol=1e-4, atol=1e-9)  # float32
+    expected = 40.0 * grads[0.5].numpy()  # float32: entries far below the largest carry its rounding
+    np.testing.assert_allclose(grads[40.0].numpy(), expected, rtol=1e-4, atol=1e-6 * np.abs(expected).max())
 
 
 def test_during_the_critic_warm_up_the_actor_learns_from_the_cloning_term_alone():
@@ -343,7 +344,10 @@ def test_frozen_observation_statistics_stay_the_demonstrations(tmp_path, monkeyp
     assert summary["action_noise"] == noise
     if freeze:
         assert rms.count == pytest.approx(len(demos) + 1e-4)
-        np.testing.assert_allclose(rms.mean, demos.observations.mean(axis=0), rtol=1e-5, atol=1e-6)
+        own = np.ones(rms.mean.size, bool)  # the tallies keep their bounds (dlrhit_gym.normalization)
+        own[rms.fixed] = False
+        np.testing.assert_allclose(rms.mean[own], demos.observations.mean(axis=0)[own], rtol=1e-5, atol=1e-6)
+        np.testing.assert_array_equal(rms.mean[rms.fixed], rms.low)
     else:
         assert rms.count == pytest.approx(len(demos) + 1e-4 + 1 + 128)  # and the first reset, the 128 steps
     cfg["demos"]["freeze_normalizer"] = "yes"
