@@ -32,10 +32,16 @@ class BoundedRunningMeanStd(RunningMeanStd):
         super().update_from_moments(batch_mean, batch_var, batch_count)
         self._pin()
 
-    def copy(self) -> BoundedRunningMeanStd:
-        new = BoundedRunningMeanStd(self.mean.shape, self.fixed, self.low, self.high)
-        new.mean, new.var, new.count = self.mean.copy(), self.var.copy(), float(self.count)
+    @classmethod
+    def like(cls, stats: RunningMeanStd, fixed, low, high) -> BoundedRunningMeanStd:
+        """The statistics of ``stats`` with the entries ``fixed`` pinned to their bounds."""
+        new = cls(stats.mean.shape, fixed, low, high)
+        new.mean, new.var, new.count = stats.mean.copy(), stats.var.copy(), float(stats.count)
+        new._pin()
         return new
+
+    def copy(self) -> BoundedRunningMeanStd:
+        return BoundedRunningMeanStd.like(self, self.fixed, self.low, self.high)
 
 
 def scale_tallies_by_bounds(vec_normalize, layout: dict[str, slice], tallies: tuple[str, ...], space) -> None:
@@ -50,8 +56,4 @@ def scale_tallies_by_bounds(vec_normalize, layout: dict[str, slice], tallies: tu
     low, high = space.low[fixed].astype(float), space.high[fixed].astype(float)
     if not (np.all(np.isfinite(low)) and np.all(np.isfinite(high)) and np.all(high > low)):
         raise ValueError(f"tally_components {tallies} need finite bounds low < high, got {low} and {high}")
-    old = vec_normalize.obs_rms
-    new = BoundedRunningMeanStd(old.mean.shape, fixed, low, high)
-    new.mean, new.var, new.count = old.mean.copy(), old.var.copy(), float(old.count)
-    new._pin()
-    vec_normalize.obs_rms = new
+    vec_normalize.obs_rms = BoundedRunningMeanStd.like(vec_normalize.obs_rms, fixed, low, high)
