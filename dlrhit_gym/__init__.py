@@ -6,7 +6,10 @@ import sys
 if sys.platform.startswith("linux") and not os.environ.get("DISPLAY") and "MUJOCO_GL" not in os.environ:
     os.environ["MUJOCO_GL"] = "egl"  # headless: offscreen rendering without a display (before mujoco loads)
 
-from . import envs  # noqa: F401  (registers the Gymnasium tasks)
+from . import (
+    _numba_cache,  # noqa: F401  (first: compiled kernels cache in a user dir, not in the install)
+    envs,  # noqa: F401  (registers the Gymnasium tasks)
+)
 from .friction import FrictionParams
 from .hand import Hand
 from .params import FINGERS, HandParams

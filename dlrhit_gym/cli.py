@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import ast
 from pathlib import Path
 
 import numpy as np
@@ -59,6 +60,39 @@ def _positive(value: str) -> int:
 
 def _add_task(p: argparse.ArgumentParser) -> None:
     p.add_argument("task", type=_task, choices=TASKS, metavar="TASK", help=TASK_HELP)
+
+
+def _key_value(text: str) -> tuple[str, object]:
+    """argparse type of ``--env-kwargs``: ``KEY=VALUE``, the value a Python literal (``True``, ``0.1``,
+    ``(1.0, 2.0)``, ``'variable'``) or else the bare word as a string (``impedance_mode=variable``)."""
+    key, sep, value = text.partition("=")
+    if not sep or not key.isidentifier():
+        raise argparse.ArgumentTypeError(f"expected KEY=VALUE (e.g. randomize=True), got {text!r}")
+    try:
+        return key, ast.literal_eval(value)
+    except (ValueError, SyntaxError):
+        return key, value
+
+
+def _add_env_kwargs(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--env-kwargs",
+        type=_key_value,
+        nargs="+",
+        default=[],
+        metavar="KEY=VALUE",
+        help="gym.make keyword arguments on top of the config's [env] table, values as Python literals "
+        "(e.g. randomize=True force_tolerance=0.1 impedance_mode=variable); the task's docstring lists them",
+    )
+
+
+def _env_kwargs(args: argparse.Namespace) -> dict:
+    """``--env-kwargs`` as a dict, each name checked against the task's env (ValueError listing the accepted)."""
+    from .training import check_env_kwargs
+
+    kwargs = dict(args.env_kwargs)
+    check_env_kwargs(args.task, kwargs)
+    return kwargs
 
 
 def _add_threads(p: argparse.ArgumentParser) -> None:
@@ -166,6 +200,7 @@ def _parser() -> tuple[argparse.ArgumentParser, dict[str, argparse.ArgumentParse
         metavar="N",
         help="scripted episodes (default: the config's [demos] episodes)",
     )
+    _add_env_kwargs(tp)
     _add_threads(tp)
     tp.add_argument("--no-progress", action="store_true", help="no progress bar (e.g. for log files)")
 
@@ -198,6 +233,7 @@ def _parser() -> tuple[argparse.ArgumentParser, dict[str, argparse.ArgumentParse
         help="record the first episode: FILE.gif, or FILE.mp4 with the video extra (pip install 'dlrhit-gym[video]')",
     )
     ep.add_argument("--json", action="store_true", help="print the result as one JSON object on the last line")
+    _add_env_kwargs(ep)
     _add_threads(ep)
 
     cp = sub.add_parser(
@@ -219,7 +255,17 @@ def _parser() -> tuple[argparse.ArgumentParser, dict[str, argparse.ArgumentParse
     cp.add_argument("--episodes", type=_positive, default=20, help="number of episodes (default: 20)")
     cp.add_argument("--seed", type=int, default=0, help="seed of the first episode; episode i uses SEED + i")
     cp.add_argument("--out", type=Path, default=Path("datasets"), help="Minari datasets root (default: ./datasets)")
+    _add_env_kwargs(cp)
     cp.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+    cap = sub.add_parser(
+        "cache",
+        help="where the compiled kernels are cached; --clear removes them",
+        description="Print the folder where numba caches the compiled 5 kHz kernels (NUMBA_CACHE_DIR if set, "
+        "else DLRHIT_GYM_CACHE_DIR, else the platform's user cache dir); nothing is written into the install. "
+        "--clear removes the cache: the next run compiles again (about 20 s).",
+    )
+    cap.add_argument("--clear", action="store_true", help="remove the cached kernels")
 
     bp = sub.add_parser(
         "bench",
@@ -238,7 +284,8 @@ def _parser() -> tuple[argparse.ArgumentParser, dict[str, argparse.ArgumentParse
     bp.add_argument("which", choices=("gains", "throughput"), metavar="BENCHMARK", help="gains or throughput")
     rest = bp.add_argument("rest", nargs=argparse.REMAINDER, help=argparse.SUPPRESS)  # the benchmark's options
     rest.required = False  # (Python 3.11 marks it required, and names it in the error of a bare `bench`)
-    return ap, {"reproduce": rp, "identify": ip, "train": tp, "evaluate": ep, "collect": cp, "bench": bp}
+    commands = {"reproduce": rp, "identify": ip, "train": tp, "evaluate": ep, "collect": cp, "cache": cap}
+    return ap, {**commands, "bench": bp}
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -275,6 +322,7 @@ def _run(args: argparse.Namespace) -> int:
             "threads": args.threads,
             "demos": args.demos,
             "demo_episodes": args.demo_episodes,
+            "env_kwargs": _env_kwargs(args),
         }
         if args.seeds:
             from .seeds import format_seed_statistics, train_seeds
@@ -291,7 +339,7 @@ def _run(args: argparse.Namespace) -> int:
     elif args.command == "collect":
         from .datasets import collect
 
-        d = collect(args.task, args.policy, args.episodes, args.seed, args.out, progress=not args.no_progress)
+        d = collect(args.task, args.policy, args.episodes, args.seed, args.out, not args.no_progress, _env_kwargs(args))
         success = np.mean([ep.infos["is_success"][-1] for ep in d.iterate_episodes()])
         print(
             f"{d.spec.dataset_id}: {d.total_episodes} episodes, {d.total_steps} steps, success {success:.0%}, "
@@ -308,9 +356,17 @@ def _run(args: argparse.Namespace) -> int:
             episodes=args.episodes,
             seed=args.seed,
             video=args.video,
+            env_kwargs=_env_kwargs(args),
             threads=args.threads,
         )
         print_evaluation(res, as_json=args.json)
+    elif args.command == "cache":
+        from ._numba_cache import cache_locations, clear_cache
+
+        for where in cache_locations():
+            print(where)
+        if args.clear:
+            print(f"removed {clear_cache()} cached kernel files")
     elif args.command == "bench":
         if args.which == "gains":
             from .bench.gains import main as bench_main

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import os
 import re
+import shlex
 import warnings
 from contextlib import contextmanager
 from pathlib import Path
@@ -19,7 +20,7 @@ import gymnasium as gym
 import numpy as np
 
 from .evaluation import make_actor, policy_file
-from .training import env_id, load_config, require, task_name
+from .training import env_id, env_kwargs_arguments, require, task_env_kwargs, task_name
 
 POLICIES = ("scripted", "baseline")
 """The named policies of :func:`collect` (any other value is the path of a saved SB3 model)."""
@@ -82,11 +83,12 @@ def collect(
     seed: int = 0,
     out: Path | str = "datasets",
     progress: bool = True,
+    env_kwargs: dict | None = None,
 ):
     """Record ``episodes`` episodes (seeds ``seed``, ``seed + 1``, …) of ``policy`` on ``task`` (with the env
-    settings of ``agents/configs/<task>.toml``, as ``evaluate`` uses) into a Minari dataset under ``out`` (the
-    datasets root); returns the :class:`minari.MinariDataset`.  An existing dataset of the same id is
-    replaced."""
+    settings of ``agents/configs/<task>.toml`` and ``env_kwargs`` on top, as ``evaluate`` uses) into a Minari
+    dataset under ``out`` (the datasets root); returns the :class:`minari.MinariDataset`.  An existing dataset
+    of the same id is replaced."""
     minari = require("minari", "data", "collecting datasets")
 
     import dlrhit_gym.envs  # noqa: F401  (registers the tasks)
@@ -98,7 +100,7 @@ def collect(
     if policy != "scripted":
         path = policy_file(task, policy, baseline=policy == "baseline")
         require("stable_baselines3", "rl", "collecting with a trained policy")
-    kwargs = load_config(task).get("env", {})
+    kwargs = task_env_kwargs(task, env_kwargs)
     made = gym.make(env_id(task), **kwargs)
     env = NumericInfo(made)
     act = make_actor(task, env, path, kwargs)
@@ -112,7 +114,10 @@ def collect(
         bar.update(1)
         bar.set_postfix(success=f"{np.mean(successes):.0%}")
     bar.close()
-    command = f"dlrhit-gym collect {task} --policy {policy} --episodes {episodes} --seed {seed} --out {out}"
+    command = shlex.join(
+        ["dlrhit-gym", "collect", task, "--policy", str(policy), "--episodes", str(episodes), "--seed", str(seed)]
+        + ["--out", str(out), *env_kwargs_arguments(env_kwargs)]
+    )
     with datasets_root(out), warnings.catch_warnings():
         warnings.filterwarnings("ignore", message="`author_email` is set to None")
         if ident in minari.list_local_datasets():

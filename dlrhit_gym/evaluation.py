@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 import re
+import shlex
 from pathlib import Path
 
 import gymnasium as gym
@@ -22,9 +23,11 @@ from .training import (
     _require_sb3,
     baseline_path,
     env_id,
+    env_kwargs_arguments,
     load_config,
     require,
     set_threads,
+    task_env_kwargs,
     task_name,
 )
 
@@ -147,6 +150,14 @@ def _episode_metrics(infos: list[dict]) -> dict[str, float]:
     return out
 
 
+def versions(with_rl: bool) -> dict[str, str]:
+    """The versions an evaluation's numbers depend on (bit for bit): the simulator's, and the learner's."""
+    import importlib.metadata as md
+
+    names = ["mujoco", "numpy", "numba"] + (["torch", "stable-baselines3"] if with_rl else [])
+    return {n: md.version(n) for n in names}
+
+
 def policy_file(task: str, policy: Path | str | None = None, baseline: bool = False) -> Path:
     """The saved model ``policy``, or with ``baseline`` the shipped one of ``task``; ValueError if missing."""
     path = baseline_path(task) if baseline else Path(policy)
@@ -233,7 +244,7 @@ def evaluate(
         path = policy_file(task, policy, baseline)
         _require_sb3("evaluating a trained policy")
         set_threads(threads)
-    kwargs = {**load_config(task).get("env", {}), **(env_kwargs or {})}
+    kwargs = task_env_kwargs(task, env_kwargs)
     env = gym.make(env_id(task), render_mode="rgb_array" if video else None, **kwargs)
     act = make_actor(task, env, path, kwargs)
     returns, successes, metrics, frames = [], [], [], []
@@ -261,16 +272,23 @@ def evaluate(
         metrics.append({**_episode_metrics(infos), "motor_work_j": work})
     env.close()
     keys = sorted({k for m in metrics for k in m})
+    actor = ["--scripted"] if scripted else (["--baseline"] if baseline else ["--policy", str(policy)])
+    command = ["dlrhit-gym", "evaluate", task, *actor, "--episodes", str(episodes), "--seed", str(seed)]
     result = {
         "task": task,
         "env_id": env_id(task),
         "actor": "scripted" if scripted else ("baseline" if baseline else str(policy)),
         "episodes": episodes,
         "seeds": [seed, seed + episodes - 1],
+        "env_kwargs": kwargs,
         "success_rate": float(np.mean(successes)),
         "mean_return": float(np.mean(returns)),
         "std_return": float(np.std(returns)),
         "metrics": {k: float(np.mean([m[k] for m in metrics if k in m])) for k in keys},
+        "episode_returns": returns,
+        "episode_successes": successes,
+        "command": shlex.join([*command, *env_kwargs_arguments(env_kwargs), "--json"]),
+        "versions": versions(with_rl=not scripted),
     }
     if not scripted:
         result["normalization"] = str(act.normalization) if act.normalization else None

@@ -115,6 +115,13 @@ def train_seeds(
     return result
 
 
+def median_index(values: Sequence[float]) -> int:
+    """Index of the median of ``values``: the lower median for an even count, the first of equals on a tie."""
+    if not len(values):
+        raise ValueError("median_index needs at least one value")
+    return int(np.argsort(np.asarray(values, dtype=float), kind="stable")[(len(values) - 1) // 2])
+
+
 def evaluate_runs(
     task: str, runs: Sequence[Path | str], episodes: int = 100, seed: int = 1000, model: str = "best_model.zip"
 ) -> dict:
@@ -127,7 +134,7 @@ def evaluate_runs(
         raise ValueError("evaluate_runs needs at least one run")
     results = [evaluate(task, policy=Path(r) / model, episodes=episodes, seed=seed) for r in runs]
     success = [r["success_rate"] for r in results]
-    median = int(np.argsort(success, kind="stable")[(len(success) - 1) // 2])
+    median = median_index(success)
     return {
         "task": task,
         "model": model,

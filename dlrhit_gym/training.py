@@ -104,6 +104,29 @@ def load_config(task: str) -> dict:
     return tomllib.loads(text)
 
 
+def task_env_kwargs(task: str, overrides: dict | None = None) -> dict:
+    """The ``gym.make`` keyword arguments of ``task`` as training, evaluation and collection use them: the
+    config's ``[env]`` table with ``overrides`` on top (``--env-kwargs`` of the command line)."""
+    return {**load_config(task).get("env", {}), **(overrides or {})}
+
+
+def env_kwargs_arguments(env_kwargs: dict | None) -> list[str]:
+    """``env_kwargs`` as the command line's ``--env-kwargs KEY=VALUE ...`` arguments (none if empty)."""
+    return ["--env-kwargs", *(f"{k}={v!r}" for k, v in env_kwargs.items())] if env_kwargs else []
+
+
+def check_env_kwargs(task: str, env_kwargs: dict) -> None:
+    """ValueError naming any of ``env_kwargs`` that ``task``'s env does not accept, with those it accepts
+    (before anything is made or written)."""
+    from .envs import env_class
+
+    cls = env_class(env_id(task))
+    accepted = cls.accepted_arguments()
+    unknown = sorted(set(env_kwargs) - set(accepted))
+    if unknown:
+        raise ValueError(f"env kwargs {unknown}: {cls.__name__} has no such argument; it accepts {accepted}")
+
+
 def baseline_path(task: str) -> Path:
     """Where the shipped trained policy of ``task`` lives (``agents/<task>/model.zip``)."""
     with resources.as_file(resources.files("dlrhit_gym.agents") / task_name(task) / "model.zip") as p:
@@ -323,7 +346,7 @@ def train(
     if planned != steps:
         notes.append(f"runs {planned:,} steps, not {steps:,}: {why}")
     set_threads(threads)
-    kwargs = {**cfg.get("env", {}), **(env_kwargs or {})}
+    kwargs = task_env_kwargs(task, env_kwargs)
     out = Path(out or Path("runs") / f"{task}-{algo}-s{seed}")
     out.mkdir(parents=True, exist_ok=True)
     (out / "command.txt").write_text((command or shlex.join(["dlrhit-gym", *sys.argv[1:]])) + "\n")

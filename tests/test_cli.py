@@ -204,3 +204,44 @@ def test_replot_of_an_empty_folder_is_a_clear_error(tmp_path, capsys):
     assert e.value.code == 2
     err = capsys.readouterr().err
     assert "no gains.csv" in err and "Traceback" not in err
+
+
+# ---------------------------------------------------------------- --env-kwargs
+def _json_line(capsys) -> dict:
+    return json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+
+
+def test_evaluate_under_env_kwargs_uses_and_records_them(capsys):
+    """`--env-kwargs` reaches gym.make (the episodes are those of the API with the same kwargs, and differ from
+    the default's), the JSON records the kwargs and a command that reproduces them, and bare words are strings."""
+    from dlrhit_gym.evaluation import evaluate
+
+    argv = ["evaluate", "FingerPress", "--scripted", "--episodes", "2", "--seed", "7", "--json"]
+    kwargs = ["randomize=True", "force_range=(2.0, 2.5)", "impedance_mode=variable_kp"]
+    assert main([*argv, "--env-kwargs", *kwargs]) == 0
+    got = _json_line(capsys)
+    want = {"randomize": True, "force_range": (2.0, 2.5), "impedance_mode": "variable_kp"}
+    api = evaluate("FingerPress", scripted=True, episodes=2, seed=7, env_kwargs=want)
+    assert got["episode_returns"] == api["episode_returns"]
+    assert got["env_kwargs"] == {**json.loads(json.dumps(api["env_kwargs"]))}
+    assert got["env_kwargs"]["randomize"] is True and got["env_kwargs"]["impedance_mode"] == "variable_kp"
+    assert 2.0 <= got["metrics"]["target_force"] <= 2.5  # the force range reached the task
+    assert main(argv) == 0
+    assert _json_line(capsys)["episode_returns"] != got["episode_returns"]
+    again = got["command"].split()[1:]  # the recorded command reproduces the run
+    assert main(again[: again.index("--env-kwargs")] + ["--env-kwargs", *kwargs, "--json"]) == 0
+    assert _json_line(capsys)["episode_returns"] == got["episode_returns"]
+
+
+@pytest.mark.parametrize("command", [["evaluate", "FingerPress", "--scripted"], ["collect", "FingerPress"]])
+def test_unknown_or_malformed_env_kwargs_are_clear_errors(command, capsys, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    with pytest.raises(SystemExit) as e:
+        main([*command, "--env-kwargs", "force_limt=6"])
+    assert e.value.code == 2
+    err = capsys.readouterr().err
+    assert "force_limt" in err and "force_limit" in err and "Traceback" not in err
+    with pytest.raises(SystemExit) as e:
+        main([*command, "--env-kwargs", "randomize"])
+    assert e.value.code == 2 and "KEY=VALUE" in capsys.readouterr().err
+    assert not list(tmp_path.iterdir())  # failed before writing anything

@@ -48,3 +48,15 @@ def test_collected_episodes_replay_in_the_recovered_env(tmp_path):
 def test_collect_refuses_a_missing_policy_file(tmp_path):
     with pytest.raises(ValueError, match="policy"):
         collect("FingerPress", str(tmp_path / "nothing.zip"), episodes=1, out=tmp_path, progress=False)
+
+
+def test_collect_under_env_kwargs_records_them_in_the_dataset(tmp_path):
+    """Episodes recorded with ``env_kwargs`` come from that env: the recovered env carries the kwargs and the
+    target forces lie in the range given."""
+    collect("FingerPress", "scripted", 1, 3, tmp_path, False, {"force_range": (4.0, 4.5), "randomize": True})
+    with datasets_root(tmp_path):
+        data = minari.load_dataset("dlrhit/finger-press/scripted-v0")
+    env = data.recover_environment()
+    assert env.spec.kwargs["randomize"] is True and tuple(env.spec.kwargs["force_range"]) == (4.0, 4.5)
+    assert 4.0 <= next(data.iterate_episodes()).infos["target_force"][-1] <= 4.5
+    assert "--env-kwargs 'force_range=(4.0, 4.5)' randomize=True" in data.storage.metadata["description"]

@@ -428,8 +428,12 @@ def test_task_constants_are_keyword_arguments():
     _, info = press.reset(seed=0)
     assert info["target_force"] == 2.0
     assert "``force_limit``" in type(press.unwrapped).__doc__  # the Arguments table
-    with pytest.raises(ValueError, match="no argument 'force_limt'.*force_limit"):
+    # an unknown name is Python's TypeError (which wrappers such as TorchRL's GymEnv probe for), listing the
+    # accepted names: the task's constants, the common arguments, and a subclass's own (HandReach's reward_type)
+    with pytest.raises(TypeError, match="unexpected keyword argument 'force_limt'; it accepts .*'force_limit'"):
         gym.make("DLRHit/FingerPress-v0", force_limt=6.0)
+    with pytest.raises(TypeError, match="unexpected keyword argument 'frameskip'; it accepts .*'reward_type'"):
+        gym.make("DLRHit/HandReach-v0", frameskip=2)
     with pytest.raises(ValueError, match="force_range must be 2 finite numbers"):
         gym.make("DLRHit/FingerPress-v0", force_range=(5.0, 1.0))
     with pytest.raises(ValueError, match="force_limit must be a number"):

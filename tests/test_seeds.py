@@ -12,6 +12,7 @@ from dlrhit_gym.seeds import (
     evaluate_runs,
     interquartile_mean,
     main,
+    median_index,
     seed_curves,
     seed_statistics,
     train_seeds,
@@ -52,15 +53,44 @@ def test_seeds_in_processes_give_the_serial_results(tmp_path):
     assert (tmp_path / "parallel" / "FingerPress-sac-seeds.png").exists()
     report = evaluate_runs("FingerPress", parallel["runs"], episodes=2, seed=1000, model="model.zip")
     assert len(report["success_rate"]) == 2 and report["success"]["n"] == 2
-    assert report["median_run"] == parallel["runs"][int(np.argsort(report["success_rate"], kind="stable")[0])]
+    assert report["median_run"] == parallel["runs"][median_index(report["success_rate"])]
+
+
+@pytest.mark.parametrize(
+    "values, index",
+    [([0.9, 0.1, 0.5], 2), ([0.3, 0.8, 0.5, 0.1], 0), ([0.5, 0.5, 0.2], 0), ([0.2, 0.7, 0.7, 0.9], 1), ([1.0], 0),
+     ([0.96, 0.98, 0.92, 0.99, 0.98], 1)],
+)  # fmt: skip
+def test_the_median_run_is_the_lower_median_first_of_equals(values, index):
+    assert median_index(values) == index
+
+
+def test_evaluate_runs_ships_the_median_run(monkeypatch, tmp_path):
+    """The run named median_run is the one whose evaluated success is the (lower) median, not the best or the
+    first: each fake run's evaluation returns the success rate its name carries."""
+    import dlrhit_gym.evaluation
+
+    rates = {"a": 0.98, "b": 0.92, "c": 1.0, "d": 0.96}
+    fake = {"mean_return": 0.0}
+    monkeypatch.setattr(
+        dlrhit_gym.evaluation,
+        "evaluate",
+        lambda task, policy, **kw: {**fake, "success_rate": rates[policy.parent.name]},
+    )
+    report = evaluate_runs("FingerPress", [tmp_path / r for r in rates], episodes=1)
+    assert report["success_rate"] == list(rates.values())
+    assert report["median_run"] == str(tmp_path / "d")  # 0.92 < 0.96 < 0.98 < 1.0: the lower median
+    assert report["success"]["iqm"] == pytest.approx((0.96 + 0.98) / 2)
 
 
 @pytest.mark.rl
 def test_seeds_as_ray_tasks_in_local_mode(tmp_path):
     pytest.importorskip("ray", reason="needs the ray extra")
     kwargs = {"steps": 64, "eval_every": 64, "eval_episodes": 1, "algo_kwargs": SMOKE}
-    result = train_seeds("FingerPress", [0, 1], root=tmp_path, workers=2, ray_address="local", **kwargs)
-    assert result["success"]["n"] == 2 and len(result["runs"]) == 2
+    result = train_seeds("FingerPress", [0, 1], root=tmp_path / "ray", workers=2, ray_address="local", **kwargs)
+    serial = train_seeds("FingerPress", [0, 1], root=tmp_path / "serial", workers=1, **kwargs)
+    assert result["final_evaluations"] == serial["final_evaluations"]  # the same runs, wherever they ran
+    assert result["runs"] == [str(tmp_path / "ray" / f"FingerPress-sac-s{s}") for s in (0, 1)]
 
 
 def test_bad_seeds_name_the_argument(tmp_path):

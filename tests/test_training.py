@@ -4,6 +4,7 @@ report, PPO within its step budget, policies on the wrong task, and the shipped 
 from __future__ import annotations
 
 import json
+import shlex
 from importlib import resources
 
 import gymnasium as gym
@@ -56,9 +57,51 @@ def test_smoke_training_runs_and_saves(task, algo, tmp_path):
     assert any((out / "tb").iterdir())  # TensorBoard events
     curve = np.genfromtxt(out / "learning_curve.csv", delimiter=",", names=True)
     assert np.all(np.isfinite(curve["mean_return"]))
+    # evaluate's return and success are those of the saved model rolled out by SB3's own loading code
     res = evaluate(task, policy=out / "model.zip", episodes=1, seed=5)
-    assert 0.0 <= res["success_rate"] <= 1.0 and np.isfinite(res["mean_return"])
-    assert res["metrics"]["motor_work_j"] >= 0.0
+    returned, success = _rollout_with_sb3(task, out, algo, seed=5)
+    assert res["episode_returns"] == [returned] and res["episode_successes"] == [success]
+    assert res["success_rate"] == float(success) and res["mean_return"] == returned
+    # SAC on the goal-conditioned HandReach learns from HER's relabelled goals (its replay buffer class)
+    from stable_baselines3.common.save_util import load_from_zip_file
+
+    buffer = load_from_zip_file(out / "model.zip", device="cpu")[0].get("replay_buffer_class")
+    uses_her = buffer is not None and buffer.__name__ == "HerReplayBuffer"
+    assert uses_her == (algo == "sac" and task == "HandReach")
+
+
+def _rollout_with_sb3(task: str, run, algo: str, seed: int) -> tuple[float, bool]:
+    """Return and success of one episode of ``run``'s model.zip, loaded and normalised by SB3 directly."""
+    from stable_baselines3 import PPO, SAC
+    from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
+
+    env = gym.make(f"DLRHit/{task}-v0", **load_config(task).get("env", {}))
+    model = {"sac": SAC, "ppo": PPO}[algo].load(run / "model.zip", env=env, device="cpu")
+    norm = (lambda o: o) if not (run / "vecnormalize.pkl").exists() else None
+    if norm is None:
+        vn = VecNormalize.load(str(run / "vecnormalize.pkl"), DummyVecEnv([lambda: env]))
+        vn.training = False
+        norm = vn.normalize_obs
+    obs, _ = env.reset(seed=seed)
+    total, done, info = 0.0, False, {}
+    while not done:
+        obs, reward, terminated, truncated, info = env.step(model.predict(norm(obs), deterministic=True)[0])
+        total += float(reward)
+        done = terminated or truncated
+    return total, bool(info["is_success"])
+
+
+def test_motor_work_is_zero_at_rest_and_positive_in_motion(monkeypatch):
+    """Motor work Σ|τ_m||Δθ| of a policy that keeps x_d where it is (delta mode, zero action) is that of
+    holding still: the motors barely turn, so it is under a hundredth of the scripted reach's, which moves
+    the fingertip by at least a centimetre."""
+    import dlrhit_gym.evaluation as ev
+
+    moving = ev.evaluate("FingerReach", scripted=True, episodes=1, seed=3)["metrics"]["motor_work_j"]
+    monkeypatch.setattr(ev, "make_actor", lambda task, env, *a: ev.Actor(lambda obs: np.zeros(env.action_space.shape)))
+    kw = {"target_mode": "delta"}
+    still = ev.evaluate("FingerReach", scripted=True, episodes=1, seed=3, env_kwargs=kw)["metrics"]["motor_work_j"]
+    assert moving > 0.0 and still < 0.01 * moving
 
 
 @pytest.mark.rl
@@ -80,10 +123,6 @@ def test_tallies_are_scaled_by_their_bounds_not_by_running_statistics(tmp_path):
         np.testing.assert_allclose(scaled[:, layout[name]].ravel(), [0.0, 1.0], atol=1e-6)
     motor = layout["index/motor_position"]
     assert np.all(np.abs(vn.obs_rms.mean[motor]) > 1e-3) and not np.allclose(vn.obs_rms.var[motor], 1.0)
-
-
-def test_goal_conditioned_task_uses_her():
-    assert "her" in load_config("HandReach")
 
 
 def test_bad_arguments():
@@ -112,6 +151,7 @@ def test_short_cli_run_evaluates_checkpoints_and_reports(tmp_path, capsys):
     its end), checkpoints with the observation statistics, and ends with the success rate and return."""
     out = tmp_path / "run"
     argv = ["train", "DLRHit/FingerReach-v0", "--steps", "200", "--eval-episodes", "1", "--no-progress"]
+    argv += ["--env-kwargs", "success_distance=0.003"]
     assert main([*argv, "--out", str(out)]) == 0
     lines = capsys.readouterr().out.strip().splitlines()
     assert len(lines) <= 6 and max(map(len, lines)) < 300  # nothing enormous
@@ -122,6 +162,7 @@ def test_short_cli_run_evaluates_checkpoints_and_reports(tmp_path, capsys):
     assert (out / "checkpoints" / "model_vecnormalize_200_steps.pkl").exists()
     summary = training_summary(out)
     assert summary["steps"] == 200 and summary["final_evaluation"]["timesteps"] == 200
+    assert summary["env_kwargs"]["success_distance"] == 0.003  # --env-kwargs reached the training envs
     res = evaluate("FingerReach", policy=out / "checkpoints" / "model_200_steps.zip", episodes=1)
     assert res["normalization"].endswith("model_vecnormalize_200_steps.pkl")  # the checkpoint's own statistics
     # best_model.zip: the evaluation of the highest success rate, ties broken by return, the first of equals
@@ -177,8 +218,13 @@ def test_ppo_rollout_fits_the_budget(steps, n_envs, n_steps, batch):
 def test_threads_are_set(tmp_path):
     import torch
 
-    set_threads(1)
-    assert torch.get_num_threads() == 1
+    before = torch.get_num_threads()
+    try:
+        for n in (2, 1, 3):
+            set_threads(n)
+            assert torch.get_num_threads() == n
+    finally:
+        torch.set_num_threads(before)
 
 
 @pytest.mark.rl
@@ -198,13 +244,25 @@ def _shipped():
 
 @pytest.mark.rl
 @pytest.mark.parametrize("task", _shipped())
-def test_shipped_baseline_reproduces_its_recorded_success_rate(task):
-    """`evaluate --baseline` on the first 20 of the recorded episodes (same seeds) agrees with the recorded
-    success rate within three binomial standard deviations of 20 episodes out of n₀: the shipped model, its
-    observation statistics and the env reproduce what was recorded."""
+def test_shipped_baseline_reproduces_its_recorded_evaluation(task, capsys):
+    """``agents/<task>/evaluation.json`` is what its recorded command prints: the same keys, aggregates that
+    are those of its per-episode records, and, run again on its first 10 episodes, the same episodes (bit for
+    bit on the recorded versions, since evaluation is deterministic; elsewhere the same successes but one)."""
     recorded = json.loads((resources.files("dlrhit_gym.agents") / task / "evaluation.json").read_text())
-    n, n0 = 20, recorded["episodes"]
-    res = evaluate(task, baseline=True, episodes=n, seed=recorded.get("seed", 0))
-    p = recorded["success_rate"]
-    sigma = np.sqrt(max(p * (1 - p), 0.05) * (1 / n - 1 / n0))  # a subsample of the recorded episodes
-    assert abs(res["success_rate"] - p) <= 3 * sigma
+    argv = shlex.split(recorded["command"])
+    assert argv[:4] == ["dlrhit-gym", "evaluate", task, "--baseline"] and argv[-1] == "--json"
+    n, episodes = 10, recorded["episodes"]
+    assert len(recorded["episode_returns"]) == len(recorded["episode_successes"]) == episodes
+    assert recorded["success_rate"] == np.mean(recorded["episode_successes"])
+    assert recorded["mean_return"] == pytest.approx(np.mean(recorded["episode_returns"]), rel=1e-12)
+    argv[argv.index("--episodes") + 1] = str(n)
+    assert main(argv[1:]) == 0
+    got = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert sorted(got) == sorted(recorded)
+    assert got["env_kwargs"] == recorded["env_kwargs"] and got["seeds"][0] == recorded["seeds"][0]
+    if got["versions"] == recorded["versions"]:
+        assert got["episode_returns"] == recorded["episode_returns"][:n]
+        assert got["episode_successes"] == recorded["episode_successes"][:n]
+    else:  # another build's rounding can flip a marginal episode
+        same = np.equal(got["episode_successes"], recorded["episode_successes"][:n])
+        assert same.sum() >= n - 1, (recorded["versions"], got["versions"])

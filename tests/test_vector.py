@@ -86,3 +86,83 @@ def test_vector_throughput_benchmark_times_both_modes_in_alternating_chunks():
     assert row["sync"] > 0 and row["native"] > 0 and np.isfinite(row["speedup"]) and row["speedup"] > 0
     with pytest.raises(ValueError, match="chunk"):
         vector_steps_per_second("DLRHit/FingerReach-v0", num_envs=2, steps=4, chunk=5)
+
+
+# ---------------------------------------------------------------- faults
+def _pair(threads: int = 2):
+    vec = gym.make_vec("DLRHit/FingerPress-v0", num_envs=2, vectorization_mode="vector_entry_point", threads=threads)
+    vec.reset(seed=3)
+    return vec, np.zeros(vec.action_space.shape, np.float32)
+
+
+def test_a_diverging_sub_env_ends_its_own_episode_only():
+    """A runaway velocity in sub-env 0 truncates its episode (``sim_unstable`` in its info) and it autoresets;
+    sub-env 1 steps on in the same episode, its observations those of an undisturbed twin."""
+    vec, zero = _pair()
+    twin = gym.make("DLRHit/FingerPress-v0")
+    twin.reset(seed=4)  # sub-env 1's seed
+    vec.unwrapped.envs[0].unwrapped.hand.data.qvel[:] = 1e4  # beyond the kernel's velocity limit
+    obs, reward, terminated, truncated, info = vec.step(zero)
+    assert truncated.tolist() == [True, False] and not terminated.any()
+    assert info["_sim_unstable"].tolist() == [True, False] and np.all(np.isfinite(obs)) and np.isfinite(reward).all()
+    np.testing.assert_array_equal(obs[1], twin.step(zero[1])[0])
+    obs, reward, terminated, truncated, info = vec.step(zero)  # sub-env 0 resets (next-step autoreset)
+    assert reward[0] == 0.0 and not truncated.any() and np.all(np.isfinite(obs))
+    np.testing.assert_array_equal(obs[1], twin.step(zero[1])[0])
+    vec.close()
+
+
+@pytest.mark.parametrize("bad", [0, 1])  # raised on the calling thread, or on a worker thread
+def test_a_raising_sub_env_propagates_its_error_and_the_pool_goes_on(bad):
+    vec, zero = _pair()
+    env = vec.unwrapped.envs[bad]
+    good_step = env.step
+
+    def broken(action):
+        raise RuntimeError("actuator fault")
+
+    env.step = broken
+    with pytest.raises(RuntimeError, match="actuator fault") as e:
+        vec.step(zero)
+    assert f"in sub-env {bad} of 2" in e.value.__notes__
+    env.step = good_step
+    vec.reset(seed=3)
+    obs, *_ = vec.step(zero)  # no thread was left hanging: the pool steps both again
+    assert np.all(np.isfinite(obs))
+    vec.close()
+
+
+def test_close_during_and_after_a_failure_returns():
+    """close() while a sub-env's step is still running (and about to raise) waits for it and returns; the
+    step's caller gets the error; a second close() returns at once."""
+    import threading
+    import time
+
+    vec, zero = _pair()
+    env = vec.unwrapped.envs[1]  # a worker thread's
+
+    def slow_fault(action):
+        time.sleep(0.5)
+        raise RuntimeError("encoder lost")
+
+    env.step = slow_fault
+    errors = []
+
+    def step():
+        try:
+            vec.step(zero)
+        except RuntimeError as e:
+            errors.append(e)
+
+    stepping = threading.Thread(target=step)
+    stepping.start()
+    time.sleep(0.1)
+    closing = threading.Thread(target=vec.close)
+    closing.start()
+    closing.join(timeout=30)
+    stepping.join(timeout=30)
+    assert not closing.is_alive() and not stepping.is_alive()
+    assert len(errors) == 1 and "encoder lost" in str(errors[0])
+    t0 = time.perf_counter()
+    vec.close()
+    assert time.perf_counter() - t0 < 1.0

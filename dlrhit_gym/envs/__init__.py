@@ -52,6 +52,12 @@ ENV_IDS: dict[str, tuple[str, int, dict]] = {i: (ep, _episode_steps(ep), kw) for
 """id → (entry point, max_episode_steps at the default policy_hz, default kwargs)."""
 
 
+def env_class(env_id: str) -> type[DLRHitEnv]:
+    """The task class behind a registered id (its entry point)."""
+    module, name = ENV_IDS[env_id][0].split(":")
+    return getattr(importlib.import_module(module), name)
+
+
 def _register() -> None:
     for env_id, (entry_point, steps, kwargs) in ENV_IDS.items():
         if env_id not in registry:
@@ -75,4 +81,5 @@ __all__ = [
     "TARGET_MODES",
     "DLRHitEnv",
     "DLRHitVectorEnv",
+    "env_class",
 ]

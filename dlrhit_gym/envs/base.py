@@ -156,6 +156,19 @@ class DLRHitEnv(gym.Env):
     constant, and a completed one would then be standardised far out of range: ``dlrhit-gym train`` scales
     these by their bounds instead (:mod:`dlrhit_gym.normalization`)."""
 
+    @classmethod
+    def accepted_arguments(cls) -> list[str]:
+        """The keyword arguments of the task: the common ones of :class:`DLRHitEnv`, those of the task's own
+        ``__init__`` (HandReach's ``reward_type``) and its constants (:attr:`parameters`)."""
+        named = {
+            name
+            for c in cls.__mro__
+            if issubclass(c, DLRHitEnv) and "__init__" in vars(c)
+            for name, p in inspect.signature(c.__init__).parameters.items()
+            if name != "self" and p.kind is not inspect.Parameter.VAR_KEYWORD
+        }
+        return sorted(named | set(cls.parameters))
+
     def __init__(
         self,
         control: str = "impedance",
@@ -187,12 +200,11 @@ class DLRHitEnv(gym.Env):
         **task_kwargs,
     ):
         for name, value in task_kwargs.items():  # the task's own constants (its Arguments table)
-            if name not in self.parameters:
-                common = [
-                    k for k in inspect.signature(DLRHitEnv.__init__).parameters if k not in ("self", "task_kwargs")
-                ]
-                accepted = sorted(set(self.parameters) | set(common))
-                raise ValueError(f"{type(self).__name__} has no argument {name!r}; it accepts {accepted}")
+            if name not in self.parameters:  # Python's TypeError: wrappers (TorchRL's GymEnv) probe for it
+                raise TypeError(
+                    f"{type(self).__name__}.__init__() got an unexpected keyword argument {name!r}; "
+                    f"it accepts {self.accepted_arguments()}"
+                )
             setattr(self, name, task_value(name, value, getattr(type(self), name)))
         check_choice("control", control, CONTROLS)
         check_choice("impedance_mode", impedance_mode, IMPEDANCE_MODES)

@@ -16,7 +16,7 @@ observations as ``SyncVectorEnv`` for the same seeds and actions.
 from __future__ import annotations
 
 import os
-from concurrent.futures import ThreadPoolExecutor
+from concurrent.futures import ThreadPoolExecutor, wait
 from copy import deepcopy
 
 import gymnasium as gym
@@ -28,7 +28,10 @@ class ThreadPool:
     """A fixed pool that maps a function over sub-environments (index, env) and returns the results.
 
     ``threads`` threads share the envs (every ``threads``-th env to the same thread); the calling thread works
-    on the first share itself (one hand-off fewer per step than waiting for a worker)."""
+    on the first share itself (one hand-off fewer per step than waiting for a worker).  Where a sub-env
+    raises, every share still runs to its end (no thread is left working on an env the caller may close),
+    then the first exception propagates, of its own type, with a note naming the sub-env
+    (``"in sub-env 1 of 2"``)."""
 
     def __init__(self, envs: list[gym.Env], threads: int | None = None):
         if threads is not None and int(threads) < 1:
@@ -40,17 +43,27 @@ class ThreadPool:
     def map(self, fn, indices=None) -> list:
         indices = list(range(len(self.envs)) if indices is None else indices)
         if self._pool is None or len(indices) < 2:
-            return [fn(i, self.envs[i]) for i in indices]
+            return [self._call(fn, i) for i in indices]
         groups = [indices[g :: self.threads] for g in range(min(self.threads, len(indices)))]
 
         def run(group):
-            return [fn(i, self.envs[i]) for i in group]
+            return [self._call(fn, i) for i in group]
 
         futures = [self._pool.submit(run, group) for group in groups[1:]]
-        results = dict(zip(groups[0], run(groups[0]), strict=True))
+        try:
+            results = dict(zip(groups[0], run(groups[0]), strict=True))
+        finally:
+            wait(futures)  # the workers' shares end too, even where the caller's raised
         for group, future in zip(groups[1:], futures, strict=True):
             results.update(zip(group, future.result(), strict=True))
         return [results[i] for i in indices]
+
+    def _call(self, fn, i: int):
+        try:
+            return fn(i, self.envs[i])
+        except Exception as e:
+            e.add_note(f"in sub-env {i} of {len(self.envs)}")
+            raise
 
     def close(self) -> None:
         if self._pool is not None:
