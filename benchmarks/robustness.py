@@ -14,7 +14,7 @@ import json
 from pathlib import Path
 
 from dlrhit_gym.evaluation import evaluate
-from dlrhit_gym.training import TASKS
+from dlrhit_gym.tasks import TASKS
 
 SETTINGS = {"default": {}, "randomize=True": {"randomize": True}}
 ACTORS = ("scripted", "baseline")

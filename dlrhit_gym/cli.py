@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .training import ALGOS, TASKS, task_name
+from .tasks import ALGOS, TASKS, task_name
 
 TASK_HELP = f"{', '.join(TASKS)}, or its Gymnasium id DLRHit/<task>-v0 (dlrhit_gym:DLRHit/<task>-v0 too)"
 
@@ -88,7 +88,7 @@ def _add_env_kwargs(p: argparse.ArgumentParser) -> None:
 
 def _env_kwargs(args: argparse.Namespace) -> dict:
     """``--env-kwargs`` as a dict, each name checked against the task's env (ValueError listing the accepted)."""
-    from .training import check_env_kwargs
+    from .tasks import check_env_kwargs
 
     kwargs = dict(args.env_kwargs)
     check_env_kwargs(args.task, kwargs)
@@ -106,13 +106,11 @@ def _add_threads(p: argparse.ArgumentParser) -> None:
     )
 
 
-def _parser() -> tuple[argparse.ArgumentParser, dict[str, argparse.ArgumentParser]]:
-    def raw(prog: str) -> argparse.HelpFormatter:
-        return argparse.RawDescriptionHelpFormatter(prog, max_help_position=26)
+def _raw(prog: str) -> argparse.HelpFormatter:
+    return argparse.RawDescriptionHelpFormatter(prog, max_help_position=26)
 
-    ap = argparse.ArgumentParser(prog="dlrhit-gym", description=DESCRIPTION, epilog=EPILOG, formatter_class=raw)
-    sub = ap.add_subparsers(dest="command", required=True, title="commands")
 
+def _add_reproduce(sub) -> argparse.ArgumentParser:
     rp = sub.add_parser(
         "reproduce",
         help="the paper's experiments on the simulated hand (figures, JSON, table)",
@@ -121,7 +119,10 @@ def _parser() -> tuple[argparse.ArgumentParser, dict[str, argparse.ArgumentParse
     )
     rp.add_argument("--out", type=Path, default=Path("reproduce"), help="output directory (default: ./reproduce)")
     rp.add_argument("--seed", type=int, default=0, help="random seed of the sensors' noise (default: 0)")
+    return rp
 
+
+def _add_identify(sub) -> argparse.ArgumentParser:
     ip = sub.add_parser(
         "identify",
         help="excite each motor, identify friction by least squares (30), compare",
@@ -141,7 +142,10 @@ def _parser() -> tuple[argparse.ArgumentParser, dict[str, argparse.ArgumentParse
         help="write the identified B, β, α per motor; Hand(friction_params=FILE) and the envs' "
         "friction_params=FILE use them",
     )
+    return ip
 
+
+def _add_train(sub) -> argparse.ArgumentParser:
     tp = sub.add_parser(
         "train",
         help="train an agent with Stable-Baselines3 (needs the rl extra)",
@@ -149,7 +153,7 @@ def _parser() -> tuple[argparse.ArgumentParser, dict[str, argparse.ArgumentParse
         "with periodic and final evaluations, checkpoints, TensorBoard logs and a learning curve.\n"
         "Needs the rl extra: pip install 'dlrhit-gym[rl]'.",
         epilog=TRAIN_EPILOG,
-        formatter_class=raw,
+        formatter_class=_raw,
     )
     _add_task(tp)
     tp.add_argument("--algo", default="sac", choices=ALGOS, help="sac (default; + HER for HandReach) or ppo")
@@ -172,6 +176,15 @@ def _parser() -> tuple[argparse.ArgumentParser, dict[str, argparse.ArgumentParse
     tp.add_argument(
         "--eval-episodes", type=_positive, default=None, metavar="N", help="episodes per evaluation (default: config)"
     )
+    _add_train_demos_and_seeds(tp)
+    _add_env_kwargs(tp)
+    _add_threads(tp)
+    tp.add_argument("--no-progress", action="store_true", help="no progress bar (e.g. for log files)")
+    return tp
+
+
+def _add_train_demos_and_seeds(tp: argparse.ArgumentParser) -> None:
+    """``train``'s options for demonstrations and for several seeds."""
     tp.add_argument(
         "--demos",
         default=None,
@@ -200,10 +213,9 @@ def _parser() -> tuple[argparse.ArgumentParser, dict[str, argparse.ArgumentParse
         metavar="N",
         help="scripted episodes (default: the config's [demos] episodes)",
     )
-    _add_env_kwargs(tp)
-    _add_threads(tp)
-    tp.add_argument("--no-progress", action="store_true", help="no progress bar (e.g. for log files)")
 
+
+def _add_evaluate(sub) -> argparse.ArgumentParser:
     ep = sub.add_parser(
         "evaluate",
         help="success rate, return and task metrics of a policy",
@@ -235,7 +247,10 @@ def _parser() -> tuple[argparse.ArgumentParser, dict[str, argparse.ArgumentParse
     ep.add_argument("--json", action="store_true", help="print the result as one JSON object on the last line")
     _add_env_kwargs(ep)
     _add_threads(ep)
+    return ep
 
+
+def _add_collect(sub) -> argparse.ArgumentParser:
     cp = sub.add_parser(
         "collect",
         help="record a policy's episodes as a Minari dataset (needs the data extra)",
@@ -257,7 +272,10 @@ def _parser() -> tuple[argparse.ArgumentParser, dict[str, argparse.ArgumentParse
     cp.add_argument("--out", type=Path, default=Path("datasets"), help="Minari datasets root (default: ./datasets)")
     _add_env_kwargs(cp)
     cp.add_argument("--no-progress", action="store_true", help="no progress bar")
+    return cp
 
+
+def _add_cache(sub) -> argparse.ArgumentParser:
     cap = sub.add_parser(
         "cache",
         help="where the compiled kernels are cached; --clear removes them",
@@ -266,7 +284,10 @@ def _parser() -> tuple[argparse.ArgumentParser, dict[str, argparse.ArgumentParse
         "--clear removes the cache: the next run compiles again (about 20 s).",
     )
     cap.add_argument("--clear", action="store_true", help="remove the cached kernels")
+    return cap
 
+
+def _add_bench(sub) -> argparse.ArgumentParser:
     bp = sub.add_parser(
         "bench",
         help="benchmarks: gains (controller-gain sweep) or throughput (tick and env-step timing)",
@@ -279,13 +300,19 @@ def _parser() -> tuple[argparse.ArgumentParser, dict[str, argparse.ArgumentParse
         "examples:\n"
         "  dlrhit-gym bench gains --quick --out out/gains\n"
         "  dlrhit-gym bench gains --replot --out out/gains",
-        formatter_class=raw,
+        formatter_class=_raw,
     )
     bp.add_argument("which", choices=("gains", "throughput"), metavar="BENCHMARK", help="gains or throughput")
     rest = bp.add_argument("rest", nargs=argparse.REMAINDER, help=argparse.SUPPRESS)  # the benchmark's options
     rest.required = False  # (Python 3.11 marks it required, and names it in the error of a bare `bench`)
-    commands = {"reproduce": rp, "identify": ip, "train": tp, "evaluate": ep, "collect": cp, "cache": cap}
-    return ap, {**commands, "bench": bp}
+    return bp
+
+
+def _parser() -> tuple[argparse.ArgumentParser, dict[str, argparse.ArgumentParser]]:
+    ap = argparse.ArgumentParser(prog="dlrhit-gym", description=DESCRIPTION, epilog=EPILOG, formatter_class=_raw)
+    sub = ap.add_subparsers(dest="command", required=True, title="commands")
+    adders = (_add_reproduce, _add_identify, _add_train, _add_evaluate, _add_collect, _add_cache, _add_bench)
+    return ap, {add.__name__.removeprefix("_add_"): add(sub) for add in adders}
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -297,7 +324,7 @@ def main(argv: list[str] | None = None) -> int:
     except ValueError as e:
         sub.error(str(e))
     except ImportError as e:
-        from .training import MissingDependency
+        from .extras import MissingDependency
 
         if not isinstance(e, MissingDependency):
             raise
@@ -305,76 +332,85 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _run(args: argparse.Namespace) -> int:
-    if args.command == "reproduce":
-        from .experiments import reproduce
+    runners = {
+        "reproduce": _reproduce, "identify": _identify, "train": _train, "collect": _collect, "evaluate": _evaluate,
+        "cache": _cache, "bench": _bench,
+    }  # fmt: skip
+    result = runners[args.command](args)
+    return result if isinstance(result, int) else 0
 
-        reproduce(args.out, seed=args.seed)
-    elif args.command == "identify":
-        from .experiments import identify_cli
 
-        identify_cli(args.fingers, duration=args.duration, seed=args.seed, as_json=args.json, out=args.out)
-    elif args.command == "train":
-        recipe = {
-            "steps": args.steps,
-            "n_envs": args.n_envs,
-            "eval_every": args.eval_every,
-            "eval_episodes": args.eval_episodes,
-            "threads": args.threads,
-            "demos": args.demos,
-            "demo_episodes": args.demo_episodes,
-            "env_kwargs": _env_kwargs(args),
-        }
-        if args.seeds:
-            from .seeds import format_seed_statistics, train_seeds
+def _reproduce(args: argparse.Namespace) -> None:
+    from .experiments import reproduce
 
-            root = args.out or Path("runs")
-            result = train_seeds(args.task, args.seeds, args.algo, root, args.workers, args.ray, **recipe)
-            print(format_seed_statistics(result))
-        else:
-            from .training import format_training_summary, train, training_summary
+    reproduce(args.out, seed=args.seed)
 
-            kw = {"seed": args.seed, "out": args.out, "progress_bar": not args.no_progress, "verbose": True}
-            out = train(args.task, args.algo, **recipe, **kw)
-            print(format_training_summary(training_summary(out), out))
-    elif args.command == "collect":
-        from .datasets import collect
 
-        d = collect(args.task, args.policy, args.episodes, args.seed, args.out, not args.no_progress, _env_kwargs(args))
-        success = np.mean([ep.infos["is_success"][-1] for ep in d.iterate_episodes()])
-        print(
-            f"{d.spec.dataset_id}: {d.total_episodes} episodes, {d.total_steps} steps, success {success:.0%}, "
-            f"in {args.out} (minari.load_dataset with MINARI_DATASETS_PATH={args.out})"
-        )
-    elif args.command == "evaluate":
-        from .evaluation import evaluate, print_evaluation
+def _identify(args: argparse.Namespace) -> None:
+    from .experiments import identify_cli
 
-        res = evaluate(
-            args.task,
-            policy=args.policy,
-            baseline=args.baseline,
-            scripted=args.scripted,
-            episodes=args.episodes,
-            seed=args.seed,
-            video=args.video,
-            env_kwargs=_env_kwargs(args),
-            threads=args.threads,
-        )
-        print_evaluation(res, as_json=args.json)
-    elif args.command == "cache":
-        from ._numba_cache import cache_locations, clear_cache
+    identify_cli(args.fingers, duration=args.duration, seed=args.seed, as_json=args.json, out=args.out)
 
-        for where in cache_locations():
-            print(where)
-        if args.clear:
-            print(f"removed {clear_cache()} cached kernel files")
-    elif args.command == "bench":
-        if args.which == "gains":
-            from .bench.gains import main as bench_main
-        else:
-            from .bench.throughput import main as bench_main
-        result = bench_main(args.rest)
-        return result if isinstance(result, int) else 0
-    return 0
+
+def _train(args: argparse.Namespace) -> None:
+    recipe = {
+        "steps": args.steps,
+        "n_envs": args.n_envs,
+        "eval_every": args.eval_every,
+        "eval_episodes": args.eval_episodes,
+        "threads": args.threads,
+        "demos": args.demos,
+        "demo_episodes": args.demo_episodes,
+        "env_kwargs": _env_kwargs(args),
+    }
+    if args.seeds:
+        from .seeds import format_seed_statistics, train_seeds
+
+        root = args.out or Path("runs")
+        result = train_seeds(args.task, args.seeds, args.algo, root, args.workers, args.ray, **recipe)
+        print(format_seed_statistics(result))
+    else:
+        from .training import format_training_summary, train, training_summary
+
+        kw = {"seed": args.seed, "out": args.out, "progress_bar": not args.no_progress, "verbose": True}
+        out = train(args.task, args.algo, **recipe, **kw)
+        print(format_training_summary(training_summary(out), out))
+
+
+def _collect(args: argparse.Namespace) -> None:
+    from .datasets import collect
+
+    d = collect(args.task, args.policy, args.episodes, args.seed, args.out, not args.no_progress, _env_kwargs(args))
+    success = np.mean([ep.infos["is_success"][-1] for ep in d.iterate_episodes()])
+    print(
+        f"{d.spec.dataset_id}: {d.total_episodes} episodes, {d.total_steps} steps, success {success:.0%}, "
+        f"in {args.out} (minari.load_dataset with MINARI_DATASETS_PATH={args.out})"
+    )
+
+
+def _evaluate(args: argparse.Namespace) -> None:
+    from .evaluation import evaluate, print_evaluation
+
+    who = {"policy": args.policy, "baseline": args.baseline, "scripted": args.scripted}
+    kwargs = {"episodes": args.episodes, "seed": args.seed, "video": args.video, "threads": args.threads}
+    print_evaluation(evaluate(args.task, **who, **kwargs, env_kwargs=_env_kwargs(args)), as_json=args.json)
+
+
+def _cache(args: argparse.Namespace) -> None:
+    from ._numba_cache import cache_locations, clear_cache
+
+    for where in cache_locations():
+        print(where)
+    if args.clear:
+        print(f"removed {clear_cache()} cached kernel files")
+
+
+def _bench(args: argparse.Namespace):
+    if args.which == "gains":
+        from .bench.gains import main as bench_main
+    else:
+        from .bench.throughput import main as bench_main
+    return bench_main(args.rest)
 
 
 if __name__ == "__main__":

@@ -19,8 +19,10 @@ from pathlib import Path
 import gymnasium as gym
 import numpy as np
 
-from .evaluation import make_actor, policy_file
-from .training import env_id, env_kwargs_arguments, require, task_env_kwargs, task_name
+from .episodes import is_numeric, run_episode
+from .extras import require
+from .policies import make_actor, policy_file
+from .tasks import env_id, env_kwargs_arguments, task_env_kwargs, task_name
 
 POLICIES = ("scripted", "baseline")
 """The named policies of :func:`collect` (any other value is the path of a saved SB3 model)."""
@@ -40,7 +42,7 @@ class NumericInfo(gym.Wrapper):
 
     def reset(self, **kwargs):
         obs, info = self.env.reset(**kwargs)
-        self._template = {k: np.asarray(v) for k, v in info.items() if _numeric(v)}
+        self._template = {k: np.asarray(v) for k, v in info.items() if is_numeric(v)}
         return obs, self._filter(info)
 
     def step(self, action):
@@ -51,15 +53,10 @@ class NumericInfo(gym.Wrapper):
         out = {}
         for k, t in self._template.items():
             v = info.get(k)
-            if v is None or not _numeric(v) or np.shape(v) != t.shape:
+            if v is None or not is_numeric(v) or np.shape(v) != t.shape:
                 v = np.full(t.shape, False if t.dtype == bool else np.nan)
             out[k] = np.asarray(v, dtype=t.dtype)
         return out
-
-
-def _numeric(v) -> bool:
-    a = np.asarray(v)
-    return a.dtype.kind in "biuf"
 
 
 @contextmanager
@@ -105,19 +102,12 @@ def collect(
     env = NumericInfo(made)
     act = make_actor(task, env, path, kwargs)
     ident = dataset_id(task, policy)
-    buffers, successes = [], []
-    bar = _progress(episodes, f"collect {ident}", progress)
-    for ep in range(episodes):
-        episode = record_episode(env, act, seed + ep)
-        buffers.append(minari.data_collector.EpisodeBuffer(id=ep, seed=seed + ep, **episode))
-        successes.append(bool(buffers[-1].infos["is_success"][-1]))
-        bar.update(1)
-        bar.set_postfix(success=f"{np.mean(successes):.0%}")
-    bar.close()
+    buffers = _record(minari, env, act, episodes, seed, f"collect {ident}", progress)
     command = shlex.join(
         ["dlrhit-gym", "collect", task, "--policy", str(policy), "--episodes", str(episodes), "--seed", str(seed)]
         + ["--out", str(out), *env_kwargs_arguments(env_kwargs)]
     )
+    success = np.mean([bool(b.infos["is_success"][-1]) for b in buffers])
     with datasets_root(out), warnings.catch_warnings():
         warnings.filterwarnings("ignore", message="`author_email` is set to None")
         if ident in minari.list_local_datasets():
@@ -132,7 +122,7 @@ def collect(
             code_permalink="dlrhit_gym/datasets.py",
             description=(
                 f"{episodes} episodes of the {policy} policy on {env_id(task)} (seeds {seed}–{seed + episodes - 1}),"
-                f" success {np.mean(successes):.0%}; infos: the task's numeric metrics. Made by: {command}"
+                f" success {success:.0%}; infos: the task's numeric metrics. Made by: {command}"
             ),
             data_format="hdf5",
         )
@@ -140,38 +130,17 @@ def collect(
     return dataset
 
 
-def record_episode(env: gym.Env, act, seed: int) -> dict:
-    """One seeded episode of ``act`` on ``env``: ``observations`` and ``infos`` from the reset on (T + 1
-    entries; Dict observations as one list per key), ``actions``, ``rewards``, ``terminations`` and
-    ``truncations`` per step (T)."""
-    obs, info = env.reset(seed=seed)
-    act.reset()
-    observations, infos = [obs], [info]
-    actions, rewards, terminations, truncations = [], [], [], []
-    done = False
-    while not done:
-        action = np.asarray(act(obs), dtype=env.action_space.dtype)
-        obs, reward, terminated, truncated, info = env.step(action)
-        observations.append(obs)
-        infos.append(info)
-        actions.append(action)
-        rewards.append(float(reward))
-        terminations.append(bool(terminated))
-        truncations.append(bool(truncated))
-        done = terminated or truncated
-    if isinstance(obs, dict):  # Dict observations (HandReach): one list per key
-        observations = {k: [o[k] for o in observations] for k in obs}
-    return {
-        "observations": observations,
-        "actions": actions,
-        "rewards": rewards,
-        "terminations": terminations,
-        "truncations": truncations,
-        "infos": {k: [i[k] for i in infos] for k in infos[0]},
-    }
-
-
-def _progress(total: int, desc: str, enabled: bool):
+def _record(minari, env: gym.Env, act, episodes: int, seed: int, desc: str, progress: bool) -> list:
+    """Minari episode buffers of ``episodes`` seeded episodes, with a progress bar of the success so far."""
     from tqdm.auto import tqdm
 
-    return tqdm(total=total, desc=desc, unit="episode", disable=not enabled)
+    buffers, successes = [], []
+    bar = tqdm(total=episodes, desc=desc, unit="episode", disable=not progress)
+    for ep in range(episodes):
+        episode = run_episode(env, act, seed + ep, action_dtype=env.action_space.dtype).columns()
+        buffers.append(minari.data_collector.EpisodeBuffer(id=ep, seed=seed + ep, **episode))
+        successes.append(bool(buffers[-1].infos["is_success"][-1]))
+        bar.update(1)
+        bar.set_postfix(success=f"{np.mean(successes):.0%}")
+    bar.close()
+    return buffers

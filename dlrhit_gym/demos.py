@@ -30,6 +30,7 @@ the return.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import gymnasium as gym
@@ -37,6 +38,10 @@ import numpy as np
 import torch as th
 from stable_baselines3 import HerReplayBuffer
 from stable_baselines3.common.buffers import DictReplayBuffer, ReplayBuffer
+
+from .episodes import run_episode
+from .extras import require
+from .tasks import env_id
 
 SETTINGS = ("episodes", "fraction", "warm_start_steps", "weight", "anneal_fraction")
 """The keys of a config's ``[demos]`` table (commented there; ``anneal_fraction``: of the run's steps); an
@@ -47,6 +52,25 @@ OPTIONAL_SETTINGS = {"critic_warmup_steps": 0, "freeze_normalizer": False, "acti
 """Keys a ``[demos]`` table may set, with their defaults: the environment steps over which the actor learns
 from the cloning term alone, whether the observation statistics stay the demonstrations', and the standard
 deviation of the noise added to the executed actions of scripted demonstrations (action units)."""
+
+
+def non_negative(name: str, value) -> float:
+    """``value`` as a float, or ValueError naming ``name`` where it is not a finite number >= 0."""
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        v = math.nan
+    if not (math.isfinite(v) and v >= 0.0):
+        raise ValueError(f"{name} must be a finite number >= 0, got {value!r}")
+    return v
+
+
+def unit_fraction(name: str, value) -> float:
+    """``value`` as a float, or ValueError naming ``name`` where it is not in [0, 1]."""
+    v = non_negative(name, value)
+    if v > 1.0:
+        raise ValueError(f"{name} must lie in [0, 1], got {value!r}")
+    return v
 
 
 @dataclass(frozen=True)
@@ -69,7 +93,7 @@ class Demonstrations:
 
     @classmethod
     def from_episodes(cls, episodes: list[dict]) -> Demonstrations:
-        """From episodes as :func:`dlrhit_gym.datasets.record_episode` returns them (flat observations, or
+        """From episodes as :meth:`dlrhit_gym.episodes.Episode.columns` gives them (flat observations, or
         Dict observations as one array per key)."""
         if not episodes:
             raise ValueError("demonstrations need at least one episode")
@@ -130,13 +154,10 @@ def scripted_demonstrations(
     attributes set from ``policy_settings`` (a config's ``[demos.scripted]`` table); with ``action_noise``
     > 0 its actions are executed with that noise (:class:`NoisyExecution`, seeded by ``seed``) and its own
     actions are the ``labels``."""
-    if not (np.isfinite(action_noise) and action_noise >= 0.0):
-        raise ValueError(f"action_noise must be a finite number >= 0, got {action_noise!r}")
+    action_noise = non_negative("action_noise", action_noise)
     import dlrhit_gym.envs  # noqa: F401
 
-    from .datasets import record_episode
     from .envs.scripted import scripted_policy
-    from .training import env_id
 
     env = gym.make(env_id(task), **env_kwargs)
     policy = scripted_policy(env)
@@ -146,21 +167,24 @@ def scripted_demonstrations(
         setattr(policy, name, value)
     try:
         if action_noise == 0.0:
-            return Demonstrations.from_episodes([record_episode(env, policy, seed + k) for k in range(episodes)])
+            return Demonstrations.from_episodes([_record(env, policy, seed + k) for k in range(episodes)])
         act = NoisyExecution(policy, action_noise, env.action_space, np.random.default_rng(seed))
         recorded = []
         for k in range(episodes):
-            recorded.append(record_episode(env, act, seed + k))
+            recorded.append(_record(env, act, seed + k))
             recorded[-1]["labels"] = act.labels
         return Demonstrations.from_episodes(recorded)
     finally:
         env.close()
 
 
+def _record(env: gym.Env, policy, seed: int) -> dict:
+    """One episode of ``policy``, its actions executed in the env's action dtype (as a dataset replays them)."""
+    return run_episode(env, policy, seed, action_dtype=env.action_space.dtype).columns()
+
+
 def dataset_demonstrations(dataset: str) -> Demonstrations:
     """The episodes of the Minari dataset ``dataset`` (an id under ``MINARI_DATASETS_PATH``)."""
-    from .training import require
-
     minari = require("minari", "data", "training from a Minari dataset")
     data = minari.load_dataset(dataset)
     episodes = [
@@ -182,9 +206,7 @@ class _DemoSampling:
 
     def __init__(self, *args, demonstrations: Demonstrations, demo_fraction: float = 0.5, **kwargs):
         super().__init__(*args, **kwargs)
-        if not 0.0 <= demo_fraction <= 1.0:
-            raise ValueError(f"demo_fraction must lie in [0, 1], got {demo_fraction}")
-        self.demo_fraction = float(demo_fraction)
+        self.demo_fraction = unit_fraction("demo_fraction", demo_fraction)
         d = demonstrations
         store = DictReplayBuffer if isinstance(d.observations, dict) else ReplayBuffer
         self.demos = store(len(d), self.observation_space, self.action_space, self.device, n_envs=1)
@@ -287,8 +309,7 @@ def add_behaviour_cloning(
     keeps it): the gradient is added to the actor's just before each of its optimiser steps (SAC computes the
     actor loss, calls ``backward``, then ``step``).  Before ``critic_warmup_steps`` environment steps SAC's
     own actor gradient is dropped first, so that the actor learns from the cloning term alone."""
-    if critic_warmup_steps < 0:
-        raise ValueError(f"critic_warmup_steps must be >= 0, got {critic_warmup_steps}")
+    non_negative("critic_warmup_steps", critic_warmup_steps)
     if (weight <= 0 or anneal_steps <= 0) and critic_warmup_steps == 0:
         return
     actor = model.actor
@@ -319,16 +340,13 @@ def settings(task: str, algo: str, cfg: dict) -> dict:
             f"{list(OPTIONAL_SETTINGS)}, it sets {sorted(given)}"
         )
     s = {**OPTIONAL_SETTINGS, **s}
-    if not int(s["critic_warmup_steps"]) >= 0:
-        raise ValueError(f"[demos] critic_warmup_steps must be >= 0, got {s['critic_warmup_steps']}")
-    if not (np.isfinite(float(s["action_noise"])) and float(s["action_noise"]) >= 0.0):
-        raise ValueError(f"[demos] action_noise must be a finite number >= 0, got {s['action_noise']!r}")
+    non_negative("[demos] critic_warmup_steps", s["critic_warmup_steps"])
+    non_negative("[demos] action_noise", s["action_noise"])
     if not isinstance(s["freeze_normalizer"], bool):
         raise ValueError(f"[demos] freeze_normalizer must be true or false, got {s['freeze_normalizer']!r}")
     if set(s.get("train", {})) - set(TRAIN_SETTINGS):
         raise ValueError(f"[demos.train] may set {list(TRAIN_SETTINGS)}, it sets {sorted(s['train'])}")
-    if not 0.0 <= float(s["fraction"]) <= 1.0:
-        raise ValueError(f"[demos] fraction must lie in [0, 1], got {s['fraction']}")
+    unit_fraction("[demos] fraction", s["fraction"])
     if not float(s["anneal_fraction"]) >= 0.0:
         raise ValueError(f"[demos] anneal_fraction must be >= 0 (inf: kept), got {s['anneal_fraction']}")
     return s

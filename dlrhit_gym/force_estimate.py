@@ -86,3 +86,12 @@ def force_estimates(theta, tau_s, normals, tip_length, tip_radius, ch, complianc
         for k in range(3):
             out[f, k] = Ginv[k, 0] * Jb[0] + Ginv[k, 1] * Jb[1] + Ginv[k, 2] * Jb[2]
     return out
+
+
+@njit(cache=True, nogil=True)
+def sampled_force_estimates(theta, tau_s, normals, tip_length, tip_radius, ch, compliance, L_inv, out):
+    """:func:`force_estimates` at each of S samples in one call: ``theta``, ``tau_s`` (S, 3n) → ``out``
+    (S, n, 3) (an env step estimates at every force sample it took; one call instead of one per sample)."""
+    for k in range(theta.shape[0]):
+        force_estimates(theta[k], tau_s[k], normals, tip_length, tip_radius, ch, compliance, L_inv, out[k])
+    return out

@@ -24,7 +24,7 @@ import mujoco
 import numpy as np
 
 from . import _kernel, kernel_args, stability
-from .force_estimate import force_estimates
+from .force_estimate import force_estimates, sampled_force_estimates
 from .friction import FrictionParams, load_friction_params
 from .kinematics import L_INV, FingerChains, joint_compliance
 from .mjcf import MOTORS, SCENES, TIMESTEP
@@ -37,6 +37,7 @@ from .sensors import TorqueNoise
 OBSERVERS = ("ekf", "fd")
 MAX_SPRING_SHARE = 0.8  # stiffness compensation: the largest share of the fingertip compliance left to the springs
 PHYSICS_HZ = round(1.0 / TIMESTEP)
+_EYE3 = np.eye(3)
 _BAD_WARNINGS = [int(getattr(mujoco.mjtWarning, f"mjWARN_BAD{x}")) for x in ("QACC", "QVEL", "QPOS")]
 
 
@@ -146,7 +147,8 @@ class Hand:
         self._noise = TorqueNoise(np.random.default_rng(seed), 3 * len(self.fingers))
         self._seed = seed
         self._records: list[RunRecord] | None = None
-        self._run_ticks = self._force_estimates = None  # the compiled functions for this hand's argument types
+        # the compiled functions for this hand's argument types
+        self._run_ticks = self._force_estimates = self._sampled_force_estimates = None
         n_motors = 3 * len(self.fingers)
         self._no_log = _kernel.Log(0, np.zeros((0, n_motors, len(_kernel.MOTOR_LOG))), np.zeros((0, 1, 3, 3)))
         self._no_samples = self._samples_buffer(0, 0)
@@ -293,11 +295,16 @@ class Hand:
         """The commanded damping ratios ξ (n,3)."""
         return self._xi_cmd.copy()
 
-    def set_target(self, x_d, stiffness=None, damping_ratio=None, ramp: float = 0.0) -> None:
+    def set_target(
+        self, x_d, stiffness=None, damping_ratio=None, ramp: float = 0.0, check_stability: bool = True
+    ) -> None:
         """Impedance mode: virtual equilibrium ``x_d`` (n,3) [m], ``stiffness`` (n,3) diagonal or (n,3,3)
         SPD [N/m], ``damping_ratio`` scalar, (n,) or (n,3).  Changes pass the in-loop first-order filter.
         ``ramp`` > 0 [s]: x_d moves there linearly over that time, from where the last command (or its
         ramp) had brought it, instead of in one step (as robosuite's linear interpolator does).
+        ``check_stability``: warn (:class:`~dlrhit_gym.stability.StabilityWarning`) where new gains leave the
+        benchmarked stable region (the envs, whose policies explore the whole gain box, do not: a diverging
+        episode is truncated there).
 
         With ``stiffness_compensation`` every call (every command) recomputes the motor-side stiffness
         K′ = (K_x⁻¹ − J C Jᵀ)⁻¹ at the posture q̄(θ) of that moment and holds it until the next call: a
@@ -308,12 +315,15 @@ class Hand:
         xd = _as_float_array(x_d, "x_d", (n, 3))
         if stiffness is not None:
             k = np.asarray(stiffness, dtype=float)
-            if k.shape in ((3,), (n, 3)) or k.ndim == 0:
-                K = np.einsum("fi,ij->fij", _as_float_array(k, "stiffness", (n, 3), broadcast=True), np.eye(3))
+            if k.shape in ((3,), (n, 3)) or k.ndim == 0:  # diagonal: SPD exactly where every entry is > 0
+                diagonal = _as_float_array(k, "stiffness", (n, 3), broadcast=True)
+                if not np.all(diagonal > 0):
+                    raise ValueError("stiffness must be symmetric positive definite (diagonal entries > 0)")
+                K = np.einsum("fi,ij->fij", diagonal, _EYE3)
             else:
                 K = _as_float_array(k, "stiffness", (n, 3, 3))
-            if not np.allclose(K, np.swapaxes(K, 1, 2)) or np.any(np.linalg.eigvalsh(K) <= 0):
-                raise ValueError("stiffness must be symmetric positive definite (diagonal entries > 0)")
+                if not np.allclose(K, np.swapaxes(K, 1, 2)) or np.any(np.linalg.eigvalsh(K) <= 0):
+                    raise ValueError("stiffness must be symmetric positive definite (diagonal entries > 0)")
             self._K_felt = K
         if damping_ratio is not None:
             xi = np.asarray(damping_ratio, dtype=float)
@@ -325,7 +335,7 @@ class Hand:
             self._xi_cmd = xi
         if self.stiffness_compensation or stiffness is not None:
             self._K_cmd = self._motor_side_stiffness(self._K_felt)
-        if stiffness is not None or damping_ratio is not None:
+        if check_stability and (stiffness is not None or damping_ratio is not None):
             stability.warn_if_unstable(self._K_cmd, self._xi_cmd, self.params.controller.inertia_scale, self.control_hz)
         if not isinstance(ramp, (int, float)) or not np.isfinite(ramp) or ramp < 0:
             raise ValueError(f"ramp must be a duration >= 0 [s], got {ramp!r}")
@@ -575,15 +585,21 @@ class Hand:
     def sampled_force_estimates(self, samples: ContactSamples, normals=None) -> np.ndarray:
         """The estimate of :meth:`estimated_tip_force` (S,n,3) [N] at each tick of ``samples``
         (:meth:`run_sampled`), from the encoder and torque-sensor readings of that tick."""
-        enc = samples.encoder.reshape(samples.encoder.shape[0], -1)
-        tau = samples.joint_torque.reshape(enc.shape)
-        return np.array([self._force_estimate(enc[k], tau[k], normals) for k in range(enc.shape[0])])
+        enc = np.ascontiguousarray(samples.encoder.reshape(samples.encoder.shape[0], -1))
+        tau = np.ascontiguousarray(samples.joint_torque.reshape(enc.shape))
+        args = (enc, tau, *self._estimate_constants(normals), np.empty((enc.shape[0], self.n, 3)))
+        if self._sampled_force_estimates is None:  # every env step: skip numba's type dispatch as for the kernel
+            self._sampled_force_estimates = _kernel.entry_point(args, sampled_force_estimates)
+        return self._sampled_force_estimates(*args)
 
     def _force_estimate(self, theta: np.ndarray, tau_s: np.ndarray, normals) -> np.ndarray:
-        g, n = self.params.geometry, self.n
-        nrm = np.zeros((n, 3)) if normals is None else _as_float_array(normals, "normals", (n, 3))
-        args = (theta, tau_s, nrm, g.distal_length, g.tip_radius, self._chains, self._compliance, L_INV)
-        args += (np.empty((n, 3)),)
+        args = (theta, tau_s, *self._estimate_constants(normals), np.empty((self.n, 3)))
         if self._force_estimates is None:  # called every env step: skip numba's type dispatch as for the kernel
             self._force_estimates = _kernel.entry_point(args, force_estimates)
         return self._force_estimates(*args)
+
+    def _estimate_constants(self, normals) -> tuple:
+        """The arguments of the force estimate after the readings: surface normals, capsule, model."""
+        g, n = self.params.geometry, self.n
+        nrm = np.zeros((n, 3)) if normals is None else _as_float_array(normals, "normals", (n, 3))
+        return nrm, g.distal_length, g.tip_radius, self._chains, self._compliance, L_INV

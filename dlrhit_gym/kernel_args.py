@@ -1,19 +1,15 @@
 """The compiled loop's named tuples (:mod:`dlrhit_gym._kernel`) built from a :class:`~dlrhit_gym.Hand`: the
 plant (views of MjData, indices, springs, limits), the controller's constants (from ``params``) and its state
-arrays (updated in place by the kernel)."""
+arrays (updated in place by the kernel).  Each builder takes the ``Hand`` itself and reads its arrays; this
+module does not import :mod:`dlrhit_gym.hand`, which imports it (no import circle, not even for types)."""
 
 from __future__ import annotations
-
-from typing import TYPE_CHECKING
 
 import numpy as np
 
 from . import _kernel
 from .kinematics import L_INV
 from .params import COUPLING
-
-if TYPE_CHECKING:
-    from .hand import Hand
 
 
 def _joint_space_inertia(b_scaled: np.ndarray) -> np.ndarray:
@@ -30,7 +26,7 @@ def _joint_space_inertia(b_scaled: np.ndarray) -> np.ndarray:
     return out
 
 
-def plant(hand: Hand) -> _kernel.Plant:
+def plant(hand) -> _kernel.Plant:
     """The plant as the kernel takes it: views of MjData, indices, the springs and torque limits now."""
     m, d, ix = hand.model, hand.data, hand.index
     lo, hi = m.actuator_ctrlrange[ix.actuator.ravel()].T
@@ -60,7 +56,7 @@ def plant(hand: Hand) -> _kernel.Plant:
     )
 
 
-def constants(hand: Hand) -> _kernel.Constants:
+def constants(hand) -> _kernel.Constants:
     """What the controller knows and how it is tuned (from ``params``)."""
     s, o, c = hand._sensor_model, hand.params.observer, hand.params.controller  # the nominal sensor model
     res = 0.0 if s.perfect else s.encoder_resolution
@@ -98,7 +94,7 @@ def damping_every(control_hz: float, hz) -> int:
     return max(1, int(round(control_hz / hz)))
 
 
-def state(hand: Hand) -> _kernel.State:
+def state(hand) -> _kernel.State:
     """The controller's state arrays (updated in place by the kernel)."""
     return _kernel.State(
         hand._ekf_x,

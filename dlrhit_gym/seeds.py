@@ -10,11 +10,12 @@ directory a single ``dlrhit-gym train`` would (``<root>/<task>-<algo>-s<seed>``)
 from __future__ import annotations
 
 import json
-import textwrap
 from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
+
+from .curves import write_seed_curves
 
 
 def interquartile_mean(values) -> float:
@@ -67,7 +68,8 @@ def train_seeds(
     """Train ``task`` once per seed (``train_kwargs`` as :func:`dlrhit_gym.training.train` takes them), serially,
     on ``workers`` local processes or on Ray at ``ray_address`` ("local": a Ray instance started here); returns
     and writes the per-seed final evaluations and their :func:`seed_statistics`."""
-    from .training import task_name, training_summary
+    from .tasks import task_name
+    from .training import training_summary
 
     task = task_name(task)
     seeds = [int(s) for s in seeds]
@@ -146,44 +148,6 @@ def evaluate_runs(
         "success": seed_statistics(success),
         "median_run": str(runs[median]),
     }
-
-
-def seed_curves(runs: Sequence[Path | str]) -> dict:
-    """The evaluation success rate of each run (its ``evaluations.npz``) on the evaluation steps they share:
-    ``timesteps``, ``per_seed`` (runs × steps), ``mean``, ``min`` and ``max`` over the runs."""
-    evs = [np.load(Path(r) / "evaluations.npz") for r in runs]
-    if not evs:
-        raise ValueError("seed_curves needs at least one run")
-    steps = sorted(set.intersection(*(set(e["timesteps"].tolist()) for e in evs)))
-    per = np.array([[e["successes"][e["timesteps"].tolist().index(t)].mean() for t in steps] for e in evs])
-    return {"timesteps": steps, "per_seed": per, "mean": per.mean(0), "min": per.min(0), "max": per.max(0)}
-
-
-def write_seed_curves(groups: dict[str, Sequence[Path | str]], stem: Path | str, title: str) -> None:
-    """``<stem>.csv`` and ``<stem>.png``: the success rate over training of each group of runs (one recipe,
-    several seeds), its mean over seeds and a band from the worst to the best seed."""
-    from .figures import pyplot, save
-
-    stem = Path(stem)
-    rows = ["recipe,timesteps,seeds,mean_success,min_success,max_success"]
-    fig, ax = pyplot().subplots(figsize=(6, 3.5))
-    for label, runs in groups.items():
-        c = seed_curves(runs)
-        rows += [
-            f"{label},{t},{len(runs)},{m:.4g},{lo:.4g},{hi:.4g}"
-            for t, m, lo, hi in zip(c["timesteps"], c["mean"], c["min"], c["max"], strict=True)
-        ]
-        over = f"mean of {len(runs)} seeds" if len(runs) > 1 else "one seed"
-        (line,) = ax.plot(c["timesteps"], c["mean"], label=f"{label} ({over})")
-        ax.fill_between(c["timesteps"], c["min"], c["max"], color=line.get_color(), alpha=0.2)
-    ax.set_xlabel("environment steps")
-    ax.set_ylabel("evaluation success rate")
-    ax.set_ylim(-0.02, 1.02)
-    ax.set_title(textwrap.fill(f"{title} (band: worst to best seed)", 70), fontsize=9)
-    ax.legend(fontsize=8)
-    stem.parent.mkdir(parents=True, exist_ok=True)
-    stem.with_suffix(".csv").write_text("\n".join(rows) + "\n")
-    save(fig, stem.parent, stem.name + ".png")
 
 
 def format_seed_statistics(result: dict) -> str:

@@ -23,7 +23,7 @@ from pathlib import Path
 
 import gymnasium as gym
 
-from .training import ALGOS, TASKS, env_id, load_config
+from .tasks import ALGOS, TASKS, env_id, load_config
 
 HEADER = """\
 # rl-zoo3 hyperparameters ({algo}) for the DLR/HIT Hand II tasks: the same env kwargs, normalisation, step

@@ -81,7 +81,7 @@ RUNS = {f.__name__: f for f in (sac, sac_with_demonstrations)}
 
 
 def record() -> None:
-    from dlrhit_gym.training import set_threads
+    from dlrhit_gym.extras import set_threads
 
     set_threads(1)
     with tempfile.TemporaryDirectory() as tmp:

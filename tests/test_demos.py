@@ -9,7 +9,8 @@ import json
 import numpy as np
 import pytest
 
-from dlrhit_gym.training import load_config, train
+from dlrhit_gym.tasks import NORMALIZATION_FILE, load_config
+from dlrhit_gym.training import train
 
 pytestmark = pytest.mark.rl
 
@@ -334,7 +335,7 @@ def test_frozen_observation_statistics_stay_the_demonstrations(tmp_path, monkeyp
     cfg["demos"].update(freeze_normalizer=freeze, critic_warmup_steps=64)
     monkeypatch.setattr(training, "load_config", lambda task: cfg)
     out = _train_with_demonstrations("FingerPress", tmp_path / "run", 1)
-    rms = pickle.loads((out / training.NORMALIZATION_FILE).read_bytes()).obs_rms
+    rms = pickle.loads((out / NORMALIZATION_FILE).read_bytes()).obs_rms
     noise = cfg["demos"].get("action_noise", 0.0)
     demos = scripted_demonstrations(
         "FingerPress", 1, 20_000, cfg["env"], action_noise=noise

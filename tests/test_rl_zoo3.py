@@ -9,7 +9,7 @@ import sys
 import pytest
 
 from dlrhit_gym.evaluation import evaluate
-from dlrhit_gym.training import load_config
+from dlrhit_gym.tasks import load_config
 from dlrhit_gym.zoo import config_path, hyperparams, stale, yaml_text
 
 

@@ -7,13 +7,13 @@ import json
 import numpy as np
 import pytest
 
+from dlrhit_gym.curves import seed_curves
 from dlrhit_gym.seeds import (
     bootstrap_interval,
     evaluate_runs,
     interquartile_mean,
     main,
     median_index,
-    seed_curves,
     seed_statistics,
     train_seeds,
 )

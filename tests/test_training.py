@@ -13,17 +13,9 @@ import pytest
 
 from dlrhit_gym.cli import main
 from dlrhit_gym.evaluation import evaluate
-from dlrhit_gym.training import (
-    ALGOS,
-    TASKS,
-    baseline_path,
-    load_config,
-    ppo_rollout,
-    set_threads,
-    task_name,
-    train,
-    training_summary,
-)
+from dlrhit_gym.extras import set_threads
+from dlrhit_gym.tasks import ALGOS, TASKS, baseline_path, load_config, task_name
+from dlrhit_gym.training import ppo_rollout, train, training_summary
 
 SMOKE = {
     "sac": {"learning_starts": 64, "batch_size": 32, "buffer_size": 2000},
@@ -96,9 +88,10 @@ def test_motor_work_is_zero_at_rest_and_positive_in_motion(monkeypatch):
     holding still: the motors barely turn, so it is under a hundredth of the scripted reach's, which moves
     the fingertip by at least a centimetre."""
     import dlrhit_gym.evaluation as ev
+    from dlrhit_gym.policies import Actor
 
     moving = ev.evaluate("FingerReach", scripted=True, episodes=1, seed=3)["metrics"]["motor_work_j"]
-    monkeypatch.setattr(ev, "make_actor", lambda task, env, *a: ev.Actor(lambda obs: np.zeros(env.action_space.shape)))
+    monkeypatch.setattr(ev, "make_actor", lambda task, env, *a: Actor(lambda obs: np.zeros(env.action_space.shape)))
     kw = {"target_mode": "delta"}
     still = ev.evaluate("FingerReach", scripted=True, episodes=1, seed=3, env_kwargs=kw)["metrics"]["motor_work_j"]
     assert moving > 0.0 and still < 0.01 * moving

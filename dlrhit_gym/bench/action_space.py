@@ -23,6 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..curves import Evaluations
 from ..figures import pyplot, save
 
 ACTION_SPACES: dict[str, dict] = {
@@ -75,7 +76,7 @@ def one_run(job: tuple[str, str, int, int, int, str, bool]) -> dict:
         )
         res = final_evaluation()
         timing.write_text(f"{time.perf_counter() - t0:.1f}\n")
-    ev = np.load(run_dir / "evaluations.npz")
+    ev = Evaluations.load(run_dir)
     m = res["metrics"]
     return {
         "task": task,
@@ -87,9 +88,9 @@ def one_run(job: tuple[str, str, int, int, int, str, bool]) -> dict:
         **{column: m.get(key, float("nan")) for column, key in METRICS.items()},
         "wall_time_s": float(timing.read_text()),
         "metrics": m,
-        "curve_steps": ev["timesteps"].tolist(),
-        "curve_success": ev["successes"].mean(axis=1).tolist() if ev["successes"].size else [],
-        "curve_return": ev["results"].mean(axis=1).tolist(),
+        "curve_steps": ev.timesteps.tolist(),
+        "curve_success": ev.success_rate.tolist() if ev.successes is not None else [],
+        "curve_return": ev.returns.mean(axis=1).tolist(),
     }
 
 

@@ -20,26 +20,28 @@ import numpy as np
 import dlrhit_gym.envs  # noqa: F401  (registers the tasks)
 from dlrhit_gym.envs import ENV_IDS
 
-from .throughput import paired_cost
+from .bare import paired_cost
 
 TASKS = [t for t in ENV_IDS if t != "DLRHit/HandReachDense-v0"]  # same dynamics as HandReach-v0
 
 
 def step_cost(task: str, seconds: float = 2.0, repeats: int = 3) -> dict:
-    """``task``, ``steps_per_s`` (env steps per wall second), ``step_ms``, ``mj_step_ms`` (bare ``mj_step`` over
-    one step's trajectory) and ``ratio`` = step / bare."""
-    env = gym.make(task, disable_env_checker=True).unwrapped  # no TimeLimit: one long episode per repeat
+    """``task``, ``steps_per_s`` (env steps per wall second, through gym.make's wrappers), ``step_ms``,
+    ``mj_step_ms`` (bare ``mj_step`` over one step's trajectory) and ``ratio`` = step / bare."""
+    # what gym.make returns (TimeLimit, OrderEnforcing, PassiveEnvChecker), its limit past one long episode
+    env = gym.make(task, max_episode_steps=10**9)
+    hand = env.unwrapped.hand
     action = np.zeros(env.action_space.shape, np.float32)
     env.reset(seed=0)
     env.step(action)  # compile / load the kernels
-    n = max(1, int(round(seconds * env.policy_hz)))
+    n = max(1, int(round(seconds * env.unwrapped.policy_hz)))
     env.reset(seed=0)
-    with env.hand.recording() as records:
+    with hand.recording() as records:
         for _ in range(n):
             env.step(action)
     if len(records) != n:
         raise RuntimeError(f"{task}: {len(records)} runs of the hand in {n} steps (one per step expected)")
-    f, b, ratio = paired_cost(env.hand, records, lambda k: env.step(action), lambda: env.reset(seed=0), repeats, n)
+    f, b, ratio = paired_cost(hand, records, lambda k: env.step(action), lambda: env.reset(seed=0), repeats, n)
     env.close()
     return {"task": task, "steps_per_s": 1.0 / f, "step_ms": 1e3 * f, "mj_step_ms": 1e3 * b, "ratio": ratio}
 

@@ -19,8 +19,6 @@ import argparse
 import json
 import os
 import platform
-import statistics
-import time
 from pathlib import Path
 
 import mujoco
@@ -28,31 +26,7 @@ import numpy as np
 
 from dlrhit_gym import FINGERS, Hand
 
-from .bare import BareReplay
-
-
-def paired_cost(hand: Hand, records, advance, restart, repeats: int, units: int) -> tuple[float, float, float]:
-    """The recorded runs of ``hand`` made again (``restart()`` resets to the recorded start, ``advance(k)``
-    makes run ``k``), each followed by its bare replay; returns the best seconds per unit (``units`` in all
-    the runs: ticks, env steps) of the full runs and of the replays, and the median ratio over ``repeats``.
-    Raises if the replay did not land on the run's final state (the comparison would be unfair)."""
-    bare = BareReplay(hand.model, hand.index.actuator, hand.n_sub)
-    torques = [bare.torques(r) for r in records]
-    full, replay = [], []
-    for _ in range(repeats):
-        restart()
-        f = b = 0.0
-        for k, (record, tau) in enumerate(zip(records, torques, strict=True)):
-            t0 = time.perf_counter()
-            advance(k)
-            f += time.perf_counter() - t0
-            b += bare.seconds(record, tau)
-        full.append(f)
-        replay.append(b)
-    if not np.array_equal(hand.data.qpos, bare.final_qpos()):
-        raise RuntimeError("the bare replay left the recorded trajectory: the comparison would be unfair")
-    ratio = statistics.median(x / y for x, y in zip(full, replay, strict=True))
-    return min(full) / units, min(replay) / units, ratio
+from .bare import paired_cost
 
 
 def tick_cost(fingers, seconds: float = 2.0, repeats: int = 5, chunk: float = 0.2) -> dict:

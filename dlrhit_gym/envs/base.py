@@ -83,7 +83,7 @@ from ..hand import ContactSamples, Hand, SimulationUnstable
 from ..params import DISTAL_MAP, HandParams
 from ..workspace import CollisionCheck, fingertip_box, joint_limits
 from .arguments import arguments_table, check_choice, positive, task_value, value_range, with_sensor_noise
-from .controls import CONTROLS, make_control
+from .controls import CONTROLS, ImpedanceActionMap, make_control
 from .observations import observation_layout
 from .randomization import ModelRandomizer
 from .rendering import SceneRenderer
@@ -266,6 +266,9 @@ class DLRHitEnv(gym.Env):
         self.n = self.hand.n
         self.model, self.data = self.hand.model, self.hand.data
         self.box_lo, self.box_hi = self.target_box()
+        self.action_map = ImpedanceActionMap(
+            target_mode, self.max_target_step, self.box_lo, self.box_hi, self.stiffness_range, self.damping_range
+        )
         self.q_lo, self.q_hi = joint_limits(params)
         self.torque_limit = np.asarray(params.drive.torque_limit, float)
         self._tip_length = params.geometry.distal_length
@@ -438,10 +441,7 @@ class DLRHitEnv(gym.Env):
         xi = np.full((self.n, 3), self.fixed_damping_ratio)
         self.hand.set_target(self.hand.target, stiffness=k, damping_ratio=xi)
         self._reset_task(rng, options)
-        self._x_d = self.hand.target
-        self._K = k
-        self._xi = xi
-        self.controller.reset()
+        self.controller.reset(self.hand.target, k, xi)
         self._forces = self.true_tip_forces()
 
     def step(self, action):
@@ -487,41 +487,30 @@ class DLRHitEnv(gym.Env):
             raise ValueError(f"action must be finite (no NaN or inf), got {a}")
         return np.clip(a, -1.0, 1.0)
 
-    # ------------------------------------------------------------------ actions
+    # ------------------------------------------------------------------ actions (the mapping: controls.py)
     def stiffness_from_action(self, a: np.ndarray) -> np.ndarray:
-        """K [N/m] of action components ``a`` ∈ [−1, 1] (log scale onto ``stiffness_range``)."""
-        lo, hi = self.stiffness_range
-        return lo * (hi / lo) ** ((np.asarray(a, float) + 1.0) / 2.0)
+        """K [N/m] of action components ``a`` ∈ [−1, 1] (:class:`~dlrhit_gym.envs.controls.ImpedanceActionMap`)."""
+        return self.action_map.stiffness_from_action(a)
 
     def stiffness_to_action(self, k) -> np.ndarray:
         """Inverse of :meth:`stiffness_from_action` (values outside the range map outside [−1, 1])."""
-        lo, hi = self.stiffness_range
-        return 2.0 * np.log(np.asarray(k, float) / lo) / np.log(hi / lo) - 1.0
+        return self.action_map.stiffness_to_action(k)
 
     def damping_from_action(self, a: np.ndarray) -> np.ndarray:
-        lo, hi = self.damping_range
-        return lo + (np.asarray(a, float) + 1.0) / 2.0 * (hi - lo)
+        """ξ of action components ``a`` ∈ [−1, 1] (linear onto ``damping_range``)."""
+        return self.action_map.damping_from_action(a)
 
     def damping_to_action(self, xi) -> np.ndarray:
-        lo, hi = self.damping_range
-        return 2.0 * (np.asarray(xi, float) - lo) / (hi - lo) - 1.0
+        """Inverse of :meth:`damping_from_action`."""
+        return self.action_map.damping_to_action(xi)
 
     def target_from_action(self, a: np.ndarray, x_d: np.ndarray | None = None) -> np.ndarray:
-        """x_d (n,3) that the target components ``a`` (n,3) command (clipped to the box)."""
-        a = np.asarray(a, float)
-        if self.target_mode == "delta":
-            x = (self._x_d if x_d is None else x_d) + a * self.max_target_step
-        else:
-            x = self.box_lo + (a + 1.0) / 2.0 * (self.box_hi - self.box_lo)
-        return np.clip(x, self.box_lo, self.box_hi)
+        """x_d (n,3) that the target components ``a`` (n,3) command from ``x_d`` (default: the current one)."""
+        return self.action_map.target_from_action(a, self.controller.x_d if x_d is None else x_d)
 
     def target_to_action(self, x_d, current: np.ndarray | None = None) -> np.ndarray:
         """Target components (n,3) in [−1, 1] that move x_d toward ``x_d`` (n,3) as far as one step allows."""
-        x_d = np.asarray(x_d, float)
-        if self.target_mode == "delta":
-            cur = self._x_d if current is None else current
-            return np.clip((x_d - cur) / self.max_target_step, -1.0, 1.0)
-        return np.clip(2.0 * (x_d - self.box_lo) / (self.box_hi - self.box_lo) - 1.0, -1.0, 1.0)
+        return self.action_map.target_to_action(x_d, self.controller.x_d if current is None else current)
 
     def _apply_action(self, a: np.ndarray) -> None:
         self.controller.apply(a.reshape(self.n, self.action_per_finger))
@@ -561,9 +550,9 @@ class DLRHitEnv(gym.Env):
         info = {
             "tip_pos": self.hand.tip_position(),
             "tip_force": self._forces.copy(),
-            "x_d": np.array(self._x_d, float),
-            "stiffness": np.array(self._K, float),
-            "damping_ratio": np.array(self._xi, float),
+            "x_d": np.array(self.controller.x_d, float),
+            "stiffness": np.array(self.controller.stiffness, float),
+            "damping_ratio": np.array(self.controller.damping_ratio, float),
         }
         if not finite:
             for k in ("tip_pos", "tip_force"):

@@ -1,6 +1,8 @@
 """The three action spaces of the envs, one class each (as robosuite's controller parts): how many action
 components a finger has, how an action in [−1, 1] becomes a command of the :class:`~dlrhit_gym.Hand`
-(:meth:`apply`), and what the observation reports of that command (:meth:`command_obs`, with its bounds).
+(:meth:`apply`, with no call back into the env: each control holds what it needs, the impedance control its
+:class:`ImpedanceActionMap`), and what the observation reports of that command (:meth:`command_obs`, with its
+bounds).
 
 =================  ===========  ===================================================================
 ``control``        per finger   command
@@ -15,98 +17,156 @@ The mapping of each component is documented in :mod:`dlrhit_gym.envs.base`.
 
 from __future__ import annotations
 
-import warnings
+from dataclasses import dataclass
 
 import numpy as np
 
 from ..kinematics import L_INV
 from ..params import COUPLING
-from ..stability import StabilityWarning
 
 POSITION_BOUND = 1.0  # m: every position in the observation lies within ±1 m of the world origin
 
 
-class ImpedanceControl:
-    """x_d (and, by ``impedance_mode``, K_x and ξ) through :meth:`Hand.set_target`."""
+@dataclass(frozen=True)
+class ImpedanceActionMap:
+    """The documented mapping of impedance action components ∈ [−1, 1] (:mod:`dlrhit_gym.envs.base`): x_d
+    moved by up to ``max_target_step`` ("delta") or placed in the reachable box ("absolute"), K_x on a log
+    scale over ``stiffness_range``, ξ linearly over ``damping_range``; and the inverses, which the scripted
+    policies use to say what they want."""
+
+    target_mode: str
+    max_target_step: float
+    box_lo: np.ndarray
+    box_hi: np.ndarray
+    stiffness_range: tuple[float, float]
+    damping_range: tuple[float, float]
+
+    def stiffness_from_action(self, a: np.ndarray) -> np.ndarray:
+        """K [N/m] of action components ``a`` ∈ [−1, 1] (log scale onto ``stiffness_range``)."""
+        lo, hi = self.stiffness_range
+        return lo * (hi / lo) ** ((np.asarray(a, float) + 1.0) / 2.0)
+
+    def stiffness_to_action(self, k) -> np.ndarray:
+        """Inverse of :meth:`stiffness_from_action` (values outside the range map outside [−1, 1])."""
+        lo, hi = self.stiffness_range
+        return 2.0 * np.log(np.asarray(k, float) / lo) / np.log(hi / lo) - 1.0
+
+    def damping_from_action(self, a: np.ndarray) -> np.ndarray:
+        lo, hi = self.damping_range
+        return lo + (np.asarray(a, float) + 1.0) / 2.0 * (hi - lo)
+
+    def damping_to_action(self, xi) -> np.ndarray:
+        lo, hi = self.damping_range
+        return 2.0 * (np.asarray(xi, float) - lo) / (hi - lo) - 1.0
+
+    def target_from_action(self, a: np.ndarray, x_d: np.ndarray) -> np.ndarray:
+        """x_d (n,3) that the target components ``a`` (n,3) command from the current ``x_d`` (clipped to the box)."""
+        a = np.asarray(a, float)
+        if self.target_mode == "delta":
+            x = x_d + a * self.max_target_step
+        else:
+            x = self.box_lo + (a + 1.0) / 2.0 * (self.box_hi - self.box_lo)
+        return np.clip(x, self.box_lo, self.box_hi)
+
+    def target_to_action(self, x_d, current: np.ndarray) -> np.ndarray:
+        """Target components (n,3) in [−1, 1] that move x_d from ``current`` toward ``x_d`` (n,3) as far as one
+        step allows."""
+        x_d = np.asarray(x_d, float)
+        if self.target_mode == "delta":
+            return np.clip((x_d - current) / self.max_target_step, -1.0, 1.0)
+        return np.clip(2.0 * (x_d - self.box_lo) / (self.box_hi - self.box_lo) - 1.0, -1.0, 1.0)
+
+
+class Control:
+    """Base: the command the env reports (``x_d``, ``stiffness``, ``damping_ratio``), set at each reset; a
+    control that does not change it keeps the reset's."""
+
+    def reset(self, x_d: np.ndarray, stiffness: np.ndarray, damping_ratio: np.ndarray) -> None:
+        self.x_d, self.stiffness, self.damping_ratio = x_d, stiffness, damping_ratio
+
+
+class ImpedanceControl(Control):
+    """x_d (and, by ``impedance_mode``, K_x and ξ) of its :class:`ImpedanceActionMap` through
+    :meth:`Hand.set_target`."""
 
     name = "impedance"
 
     def __init__(self, env):
-        self.env = env
-        self.size = {"fixed": 3, "variable_kp": 6, "variable": 9}[env.impedance_mode]
+        self.hand, self.map, self.mode = env.hand, env.action_map, env.impedance_mode
+        self.ramp = env.dt if env.target_interpolation == "linear" else 0.0
+        self.size = {"fixed": 3, "variable_kp": 6, "variable": 9}[self.mode]
         self.command_bounds = [(-POSITION_BOUND, POSITION_BOUND)] * 3 + [(-10.0, 10.0)] * 3 + [(0.0, 10.0)] * 3
 
-    def reset(self) -> None:
+    def reset(self, x_d: np.ndarray, stiffness: np.ndarray, damping_ratio: np.ndarray) -> None:
         """Hold where the hand rests (the env's reset command); K as an action, for the observation."""
-        self._k_action = self.env.stiffness_to_action(self.env._K)
+        super().reset(x_d, stiffness, damping_ratio)
+        self._k_action = self.map.stiffness_to_action(stiffness)
 
     def apply(self, a: np.ndarray) -> None:
-        env, h = self.env, self.env.hand
-        env._x_d = env.target_from_action(a[:, :3])
-        ramp = env.dt if env.target_interpolation == "linear" else 0.0
-        if env.impedance_mode == "fixed":  # K and ξ stay as set at reset (skips the SPD check)
-            h.set_target(env._x_d, ramp=ramp)
+        self.x_d = self.map.target_from_action(a[:, :3], self.x_d)
+        if self.mode == "fixed":  # K and ξ stay as set at reset (skips the SPD check)
+            self.hand.set_target(self.x_d, ramp=self.ramp)
             return
-        env._K = env.stiffness_from_action(a[:, 3:6])
-        self._k_action = env.stiffness_to_action(env._K)
-        if env.impedance_mode == "variable":
-            env._xi = env.damping_from_action(a[:, 6:9])
-        with warnings.catch_warnings():  # a policy explores the whole gain box (stability.check_gain_ranges)
-            warnings.simplefilter("ignore", StabilityWarning)
-            h.set_target(env._x_d, stiffness=env._K, damping_ratio=env._xi, ramp=ramp)
+        self.stiffness = self.map.stiffness_from_action(a[:, 3:6])
+        self._k_action = self.map.stiffness_to_action(self.stiffness)
+        if self.mode == "variable":
+            self.damping_ratio = self.map.damping_from_action(a[:, 6:9])
+        # a policy explores the whole gain box: no stability warning per step (a diverging episode is truncated)
+        gains = {"stiffness": self.stiffness, "damping_ratio": self.damping_ratio}
+        self.hand.set_target(self.x_d, **gains, ramp=self.ramp, check_stability=False)
 
     def command_obs(self) -> np.ndarray:
-        env = self.env
-        return np.concatenate([env._x_d, self._k_action, env._xi], axis=1)
+        return np.concatenate([self.x_d, self._k_action, self.damping_ratio], axis=1)
 
 
-class JointPositionControl:
+class JointPositionControl(Control):
     """q_d moved ("delta") or placed ("absolute") within the joint limits; θ_d = L q_d to a motor PD."""
 
     name = "joint_position"
     size = 3
 
     def __init__(self, env):
-        self.env = env
+        self.hand, self.delta = env.hand, env.target_mode == "delta"
+        self.q_lo, self.q_hi, self.max_joint_step = env.q_lo, env.q_hi, env.max_joint_step
+        self.kp, self.kd = np.full((env.n, 3), env.joint_kp), np.full((env.n, 3), env.joint_kd)
         self.command_bounds = [(-10.0, 10.0)] * 3
 
-    def reset(self) -> None:
-        env = self.env
-        theta = env.hand.encoder_positions()
-        self.q_cmd = np.clip(theta @ L_INV.T, env.q_lo, env.q_hi)  # q = L⁻¹ θ from the encoders
+    def reset(self, x_d: np.ndarray, stiffness: np.ndarray, damping_ratio: np.ndarray) -> None:
+        super().reset(x_d, stiffness, damping_ratio)
+        theta = self.hand.encoder_positions()
+        self.q_cmd = np.clip(theta @ L_INV.T, self.q_lo, self.q_hi)  # q = L⁻¹ θ from the encoders
         self.command = theta
 
     def apply(self, a: np.ndarray) -> None:
-        env = self.env
-        if env.target_mode == "delta":
-            q = self.q_cmd + a * env.max_joint_step
+        if self.delta:
+            q = self.q_cmd + a * self.max_joint_step
         else:
-            q = env.q_lo + (a + 1.0) / 2.0 * (env.q_hi - env.q_lo)
-        self.q_cmd = np.clip(q, env.q_lo, env.q_hi)
+            q = self.q_lo + (a + 1.0) / 2.0 * (self.q_hi - self.q_lo)
+        self.q_cmd = np.clip(q, self.q_lo, self.q_hi)
         self.command = self.q_cmd @ COUPLING.T
-        n = env.n
-        env.hand.set_motor_position_target(self.command, np.full((n, 3), env.joint_kp), np.full((n, 3), env.joint_kd))
+        self.hand.set_motor_position_target(self.command, self.kp, self.kd)
 
     def command_obs(self) -> np.ndarray:
         return self.command
 
 
-class MotorTorqueControl:
+class MotorTorqueControl(Control):
     """τ_m = a · (motor torque limit) through :meth:`Hand.set_motor_torque`."""
 
     name = "motor_torque"
     size = 3
 
     def __init__(self, env):
-        self.env = env
+        self.hand, self.n, self.torque_limit = env.hand, env.n, env.torque_limit
         self.command_bounds = [(-x, x) for x in env.torque_limit]
 
-    def reset(self) -> None:
-        self.command = np.zeros((self.env.n, 3))
+    def reset(self, x_d: np.ndarray, stiffness: np.ndarray, damping_ratio: np.ndarray) -> None:
+        super().reset(x_d, stiffness, damping_ratio)
+        self.command = np.zeros((self.n, 3))
 
     def apply(self, a: np.ndarray) -> None:
-        self.command = a * self.env.torque_limit
-        self.env.hand.set_motor_torque(self.command)
+        self.command = a * self.torque_limit
+        self.hand.set_motor_torque(self.command)
 
     def command_obs(self) -> np.ndarray:
         return self.command

@@ -20,6 +20,7 @@ import time
 import gymnasium as gym
 import numpy as np
 
+from ..episodes import run_episode
 from ..kinematics import L_INV
 from ..workspace import solve_ik
 from .base import IMPEDANCE_MODES, TARGET_MODES, DLRHitEnv
@@ -295,21 +296,11 @@ def evaluate(env_id: str, episodes: int = 50, seed: int = 0, **make_kwargs) -> d
     """Run the scripted policy of ``env_id`` for ``episodes`` episodes (seeds seed, seed+1, ...)."""
     env = gym.make(env_id, **make_kwargs)
     policy = scripted_policy(env)
-    successes, returns, steps = [], [], 0
     t0 = time.perf_counter()
-    for ep in range(episodes):
-        obs, info = env.reset(seed=seed + ep)
-        policy.reset()
-        ret, done = 0.0, False
-        while not done:
-            obs, r, terminated, truncated, info = env.step(policy(obs))
-            ret += r
-            steps += 1
-            done = terminated or truncated
-        successes.append(bool(info["is_success"]))
-        returns.append(ret)
+    runs = [run_episode(env, policy, seed + ep) for ep in range(episodes)]
     wall = time.perf_counter() - t0
     env.close()
+    successes, returns, steps = [ep.success for ep in runs], [ep.total_reward for ep in runs], sum(map(len, runs))
     return {
         "env_id": env_id,
         "episodes": episodes,
