@@ -19,13 +19,19 @@ from dlrhit_gym import _numba_cache
 from dlrhit_gym.cli import main
 
 PACKAGE = Path(dlrhit_gym.__file__).resolve().parent
+OPTIONAL = {"stable_baselines3", "torch", "minari", "ray", "imageio", "tensorboard"}  # the extras' packages
 
 
 def _cached_dispatchers():
     """Every ``@njit(cache=True)`` function of the package, imported as a user's run imports them."""
     found = []
     for info in pkgutil.walk_packages(dlrhit_gym.__path__, "dlrhit_gym."):
-        module = importlib.import_module(info.name)
+        try:
+            module = importlib.import_module(info.name)
+        except ModuleNotFoundError as e:  # a module of an optional extra (SB3's callbacks, ...): no kernels
+            if e.name.split(".")[0] not in OPTIONAL:
+                raise
+            continue
         for value in vars(module).values():
             cache = getattr(value, "_cache", None)
             if getattr(value, "py_func", None) is not None and hasattr(cache, "_cache_path"):
