@@ -8,7 +8,8 @@ Per (task, actor) chunk it records the steps and episodes run, non-finite observ
 One env per task lives for the whole process, and the cells are visited round-robin, ``--chunk`` steps
 each; the first round of a process is its warm-up, and RSS growth is measured from its end.  Resumable:
 every finished chunk is appended to ``chunks.jsonl`` (with the process that ran it), a rerun continues
-after the last finished round, and ``summary.json`` is rewritten after each round.  Run it in pieces that
+after the last finished round, and ``summary.json`` and ``rss.png`` are rewritten after each
+round.  Run it in pieces that
 fit a session (``--rounds N`` stops after N more rounds).
 
     python benchmarks/soak.py [--steps 1000000] [--chunk 2000] [--rounds N] [--out benchmarks/results/soak]
@@ -142,6 +143,22 @@ def summarize(rows: list[dict]) -> dict:
     }
 
 
+def plot_rss(rows: list[dict], out: Path) -> None:
+    """``rss.png``: the process's resident memory after every chunk, one line per process (a resumed piece)."""
+    from dlrhit_gym.figures import pyplot, save
+
+    fig, ax = pyplot().subplots(figsize=(6, 3.2))
+    steps = np.cumsum([r["steps"] for r in rows]) / 1e3
+    for pid in sorted({r["process"] for r in rows}):
+        mine = [k for k, r in enumerate(rows) if r["process"] == pid]
+        ax.plot(steps[mine], [rows[k]["rss_mb"] for k in mine], ".-", ms=2, label=f"process {pid}")
+    ax.set_xlabel("env steps [thousands]")
+    ax.set_ylabel("RSS [MB]")
+    ax.set_title(f"soak: {steps[-1]:.0f}k steps, RSS after each {rows[0]['steps']}-step chunk", fontsize=9)
+    ax.legend(fontsize=8)
+    save(fig, out, "rss.png")
+
+
 def main(argv: list[str] | None = None) -> dict:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--steps", type=int, default=1_000_000, help="env steps in total, all cells together")
@@ -172,6 +189,7 @@ def main(argv: list[str] | None = None) -> dict:
                 f.write(json.dumps(row) + "\n")
         summary = summarize(rows)
         (args.out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+        plot_rss(rows, args.out)
         print(
             f"round {k + 1}/{rounds}: {summary['steps']:,} steps, {summary['nonfinite_obs']} non-finite obs, "
             f"{summary['crashes']} crashes, {summary['unstable_truncations']} unstable, "
