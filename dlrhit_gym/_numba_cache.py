@@ -92,8 +92,7 @@ def cache_roots() -> list[Path]:
 
 def install_cache_dirs() -> list[Path]:
     """The folders that hold this install's compiled kernels (one per source folder, per root; none empty)."""
-    sources = sorted({str(p.parent / "x.py") for p in PACKAGE_DIR.rglob("*.py")})
-    subpaths = [caching._CacheLocator.get_suitable_cache_subpath(f) for f in sources]
+    subpaths = sorted({caching._CacheLocator.get_suitable_cache_subpath(str(p)) for p in PACKAGE_DIR.rglob("*.py")})
     dirs = [root / sub for root in cache_roots() for sub in subpaths]
     return [d for d in dirs if d.is_dir() and any(d.iterdir())]
 
