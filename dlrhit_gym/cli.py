@@ -35,11 +35,13 @@ options of each command: dlrhit-gym COMMAND --help"""
 TRAIN_EPILOG = """\
 Writes model.zip, vecnormalize.pkl, best_model.zip, checkpoints/, tb/ (TensorBoard), evaluations.npz,
 learning_curve.csv/.png, summary.json and command.txt into --out, and prints the final evaluation.
-Hyperparameters: agents/configs/<task>.toml (shipped as dlrhit_gym.agents).
+Hyperparameters: agents/configs/<task>.toml (shipped as dlrhit_gym.agents); with --residual its [residual.*]
+tables over them, and residual.json beside the model.
 
 examples:
   dlrhit-gym train FingerReach --steps 2000 --out run
-  dlrhit-gym train FingerPress --algo ppo --steps 20000 --n-envs 2 --eval-every 2000"""
+  dlrhit-gym train FingerPress --algo ppo --steps 20000 --n-envs 2 --eval-every 2000
+  dlrhit-gym train FingerPress --level 2 --residual   residual SAC on the scripted press, at the top level"""
 
 
 def _task(value: str) -> str:
@@ -55,6 +57,13 @@ def _positive(value: str) -> int:
     n = int(value)
     if n < 1:
         raise argparse.ArgumentTypeError(f"must be >= 1, got {n}")
+    return n
+
+
+def _non_negative(value: str) -> int:
+    n = int(value)
+    if n < 0:
+        raise argparse.ArgumentTypeError(f"must be >= 0, got {n}")
     return n
 
 
@@ -84,6 +93,14 @@ def _add_env_kwargs(p: argparse.ArgumentParser) -> None:
         help="gym.make keyword arguments on top of the config's [env] table, values as Python literals "
         "(e.g. randomize=True force_tolerance=0.1 impedance_mode=variable); the task's docstring lists them",
     )
+    p.add_argument(
+        "--level",
+        type=_non_negative,
+        default=None,
+        metavar="L",
+        help="the task's level of difficulty, 0 (default) to its max_level (the Levels table of its docstring); "
+        "with --baseline the agent shipped for that level",
+    )
 
 
 def _env_kwargs(args: argparse.Namespace) -> dict:
@@ -91,6 +108,10 @@ def _env_kwargs(args: argparse.Namespace) -> dict:
     from .tasks import check_env_kwargs
 
     kwargs = dict(args.env_kwargs)
+    if args.level is not None:
+        if kwargs.get("level", args.level) != args.level:
+            raise ValueError(f"--level {args.level} and --env-kwargs level={kwargs['level']!r} disagree")
+        kwargs["level"] = args.level
     check_env_kwargs(args.task, kwargs)
     return kwargs
 
@@ -201,6 +222,24 @@ def _add_train_demos_and_seeds(tp: argparse.ArgumentParser) -> None:
         metavar="S",
         help="train once per seed into OUT/TASK-ALGO-sSEED (OUT default: runs) and report per-seed success, "
         "mean ± sd and the IQM with a 95 %% bootstrap interval (OUT/TASK-ALGO-seeds.json)",
+    )
+    tp.add_argument(
+        "--residual",
+        type=float,
+        nargs="?",
+        const=0.3,
+        default=None,
+        metavar="SCALE",
+        help="residual RL: SAC learns a correction, SCALE (default 0.3) times its action added to the scripted "
+        "controller's; it starts as the scripted controller (dlrhit_gym.envs.residual)",
+    )
+    tp.add_argument(
+        "--residual-offset",
+        type=float,
+        default=None,
+        metavar="METRES",
+        help="with --residual: the x_d components move an offset from the scripted x_d, of at most METRES "
+        "(e.g. 0.02), instead of adding to the scripted step",
     )
     tp.add_argument("--workers", type=_positive, default=1, help="with --seeds: local processes (default: 1)")
     tp.add_argument(
@@ -361,6 +400,8 @@ def _train(args: argparse.Namespace) -> None:
         "threads": args.threads,
         "demos": args.demos,
         "demo_episodes": args.demo_episodes,
+        "residual": args.residual,
+        "residual_offset": args.residual_offset,
         "env_kwargs": _env_kwargs(args),
     }
     if args.seeds:

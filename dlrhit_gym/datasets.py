@@ -22,7 +22,7 @@ import numpy as np
 from .episodes import is_numeric, run_episode
 from .extras import require
 from .policies import make_actor, policy_file
-from .tasks import env_id, env_kwargs_arguments, task_env_kwargs, task_name
+from .tasks import env_id, env_kwargs_arguments, task_env_kwargs, task_level, task_name
 
 POLICIES = ("scripted", "baseline")
 """The named policies of :func:`collect` (any other value is the path of a saved SB3 model)."""
@@ -94,10 +94,10 @@ def collect(
     if not isinstance(episodes, int) or episodes < 1:
         raise ValueError(f"episodes must be an integer >= 1, got {episodes!r}")
     path = None
-    if policy != "scripted":
-        path = policy_file(task, policy, baseline=policy == "baseline")
-        require("stable_baselines3", "rl", "collecting with a trained policy")
     kwargs = task_env_kwargs(task, env_kwargs)
+    if policy != "scripted":
+        path = policy_file(task, policy, policy == "baseline", task_level(task, kwargs))
+        require("stable_baselines3", "rl", "collecting with a trained policy")
     made = gym.make(env_id(task), **kwargs)
     env = NumericInfo(made)
     act = make_actor(task, env, path, kwargs)

@@ -16,7 +16,7 @@ import numpy as np
 from .episodes import episode_metrics, run_episode
 from .extras import require_sb3, set_threads
 from .policies import make_actor, policy_file
-from .tasks import env_id, env_kwargs_arguments, task_env_kwargs, task_name
+from .tasks import env_id, env_kwargs_arguments, task_env_kwargs, task_level, task_name
 from .video import check_video_path, write_video
 
 
@@ -56,11 +56,11 @@ def evaluate(
     if video is not None:
         video = check_video_path(video)
     path = None
+    kwargs = task_env_kwargs(task, env_kwargs)
     if not scripted:
-        path = policy_file(task, policy, baseline)
+        path = policy_file(task, policy, baseline, task_level(task, kwargs))
         require_sb3("evaluating a trained policy")
         set_threads(threads)
-    kwargs = task_env_kwargs(task, env_kwargs)
     env = gym.make(env_id(task), render_mode="rgb_array" if video else None, **kwargs)
     act = make_actor(task, env, path, kwargs)
     runs = [run_episode(env, act, seed + k, render=bool(video) and k == 0) for k in range(episodes)]

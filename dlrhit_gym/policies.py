@@ -5,13 +5,15 @@ beside it and its spaces checked against the task's (a policy of another task is
 
 from __future__ import annotations
 
+import json
 import re
 from pathlib import Path
 
 import gymnasium as gym
 
+from .envs.residual import RESIDUAL_FILE, Residual, ResidualAction, check_offset, check_scale
 from .extras import require_sb3
-from .tasks import ALGOS, NORMALIZATION_FILE, TASKS, baseline_path, env_id, load_config
+from .tasks import ALGOS, NORMALIZATION_FILE, TASKS, baseline_path, env_id, load_config, shipped_levels, task_name
 
 
 def algo_class(algo: str, purpose: str = "a trained policy"):
@@ -113,9 +115,15 @@ def check_policy_spaces(path: Path, obs_space, act_space, env: gym.Env, task: st
     )
 
 
-def policy_file(task: str, policy: Path | str | None = None, baseline: bool = False) -> Path:
-    """The saved model ``policy``, or with ``baseline`` the shipped one of ``task``; ValueError if missing."""
-    path = baseline_path(task) if baseline else Path(policy)
+def policy_file(task: str, policy: Path | str | None = None, baseline: bool = False, level: int = 0) -> Path:
+    """The saved model ``policy``, or with ``baseline`` the shipped one of ``task`` at ``level``; ValueError if
+    missing."""
+    path = baseline_path(task, level) if baseline else Path(policy)
+    if baseline and not path.exists():
+        raise ValueError(
+            f"no shipped policy of {task_name(task)} at level {level} ({path}); "
+            f"shipped at levels {shipped_levels(task)}"
+        )
     if not path.exists():
         raise ValueError(f"policy file not found: {path}")
     return path
@@ -157,9 +165,28 @@ def make_actor(task: str, env: gym.Env, policy: Path | None, env_kwargs: dict) -
     algo = "sac" if "target_entropy" in data else "ppo" if "clip_range" in data else None
     if algo is None:
         raise ValueError(f"policy {policy} is not a SAC or PPO model")
-    check_policy_spaces(policy, data.get("observation_space"), data.get("action_space"), env, task, env_kwargs)
+    residual = residual_settings(policy)
+    seen = env if residual is None else ResidualAction(env, **residual)  # what the model observes and acts in
+    check_policy_spaces(policy, data.get("observation_space"), data.get("action_space"), seen, task, env_kwargs)
     # HER's buffer needs the env; verbose 0: no "Wrapping the env ..." lines from models saved verbose
-    model: BaseAlgorithm = algo_class(algo).load(policy, env=env, device="cpu", custom_objects={"verbose": 0})
+    model: BaseAlgorithm = algo_class(algo).load(policy, env=seen, device="cpu", custom_objects={"verbose": 0})
     norm_file = _normalization_file(policy, task)
-    norm = _load_normalization(norm_file, env)
-    return Actor(lambda obs: model.predict(norm(obs), deterministic=True)[0], None, norm_file)
+    norm = _load_normalization(norm_file, seen)
+    if residual is None:
+        return Actor(lambda obs: model.predict(norm(obs), deterministic=True)[0], None, norm_file)
+    state = Residual(env, **residual)  # the wrapper's arithmetic, on the raw observations and actions
+
+    def act(obs):
+        return state.action(model.predict(norm(state.observe(obs)), deterministic=True)[0])
+
+    return Actor(act, state.reset, norm_file)
+
+
+def residual_settings(policy: Path) -> dict | None:
+    """``scale`` and ``max_offset`` of the residual actions ``policy`` was trained on (its ``residual.json``),
+    None if it was not."""
+    file = Path(policy).parent / RESIDUAL_FILE
+    if not file.is_file():
+        return None
+    saved = json.loads(file.read_text())
+    return {"scale": check_scale(saved["scale"]), "max_offset": check_offset(saved.get("max_offset"))}

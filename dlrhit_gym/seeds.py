@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from .curves import write_seed_curves
+from .tasks import TEST_SEEDS
 
 
 def interquartile_mean(values) -> float:
@@ -134,7 +135,9 @@ def evaluate_runs(
 
     if not runs:
         raise ValueError("evaluate_runs needs at least one run")
-    results = [evaluate(task, policy=Path(r) / model, episodes=episodes, seed=seed) for r in runs]
+    results = [
+        evaluate(task, policy=Path(r) / model, episodes=episodes, seed=seed, env_kwargs=run_env_kwargs(r)) for r in runs
+    ]
     success = [r["success_rate"] for r in results]
     median = median_index(success)
     return {
@@ -148,6 +151,12 @@ def evaluate_runs(
         "success": seed_statistics(success),
         "median_run": str(runs[median]),
     }
+
+
+def run_env_kwargs(run: Path | str) -> dict:
+    """The env keyword arguments a ``dlrhit-gym train`` run trained with (its ``summary.json``; {} without)."""
+    summary = Path(run) / "summary.json"
+    return json.loads(summary.read_text()).get("env_kwargs", {}) if summary.is_file() else {}
 
 
 def format_seed_statistics(result: dict) -> str:
@@ -175,6 +184,13 @@ def main(argv: Sequence[str] | None = None) -> None:
     p.add_argument("--evaluate", type=int, metavar="EPISODES", help="also evaluate every run (STEM.json)")
     p.add_argument("--eval-seed", type=int, default=1000, help="first env seed of the evaluation (default 1000)")
     p.add_argument("--model", default="best_model.zip", help="the model file of each run (default best_model.zip)")
+    p.add_argument(
+        "--test",
+        type=int,
+        metavar="EPISODES",
+        help="with --evaluate: also report every run on the test range (dlrhit_gym.tasks.TEST_SEEDS), which "
+        "chooses nothing: the median run is chosen on --eval-seed's episodes",
+    )
     a = p.parse_args(argv)
     if any(len(g) < 2 for g in a.group):
         p.error("--group needs a label and at least one run directory")
@@ -184,16 +200,22 @@ def main(argv: Sequence[str] | None = None) -> None:
     write_seed_curves(groups, a.out, a.title)
     if a.evaluate is not None:
         report = {k: evaluate_runs(a.task, v, a.evaluate, a.eval_seed, a.model) for k, v in groups.items()}
+        if a.test is not None:
+            for label, runs in groups.items():
+                report[label]["test"] = evaluate_runs(a.task, runs, a.test, TEST_SEEDS[0], a.model)
         Path(a.out).with_suffix(".json").write_text(json.dumps(report, indent=2) + "\n")
         for label, r in report.items():
-            st = r["success"]
-            lo, hi = st["iqm_ci95"]
             print(
-                f"{label}: "
-                + ", ".join(f"{v:.0%}" for v in r["success_rate"])
-                + f" — {st['mean']:.0%} ± {st['sd']:.0%},"
-                f" IQM {st['iqm']:.0%} [95 % CI {lo:.0%}, {hi:.0%}]; median run {r['median_run']}"
+                f"{label}: {_line(r)}; median run {r['median_run']}"
+                + (f"; test: {_line(r['test'])}" if "test" in r else "")
             )
+
+
+def _line(r: dict) -> str:
+    st = r["success"]
+    lo, hi = st["iqm_ci95"]
+    per = ", ".join(f"{v:.0%}" for v in r["success_rate"])
+    return f"{per} — {st['mean']:.0%} ± {st['sd']:.0%}, IQM {st['iqm']:.0%} [95 % CI {lo:.0%}, {hi:.0%}]"
 
 
 if __name__ == "__main__":

@@ -18,6 +18,13 @@ TASKS = ("FingerReach", "FingerPress", "FingerSlide", "HandReach", "HandGrasp")
 ALGOS = ("sac", "ppo")
 NORMALIZATION_FILE = "vecnormalize.pkl"  # observation statistics saved beside model.zip when normalising
 
+# The evaluation protocol (agents/README.md): every choice (recipe, hyperparameters, level constants, which
+# training seed ships) is made on episodes of the validation range; the test range only reports.  Training
+# itself resets from the run's seed s, takes its demonstrations from 20 000 + s on and picks its checkpoint
+# (best_model.zip) on its evaluation env, seeded 10 000 + s: none of them reaches either range.
+VALIDATION_SEEDS = range(1000, 2000)
+TEST_SEEDS = range(50_000, 51_000)
+
 
 def task_name(task: str) -> str:
     """The short name of ``task``, given as a name (``FingerPress``, any case), a Gymnasium id
@@ -87,7 +94,24 @@ def check_env_kwargs(task: str, env_kwargs: dict) -> None:
         raise ValueError(f"env kwargs {unknown}: {cls.__name__} has no such argument; it accepts {accepted}")
 
 
-def baseline_path(task: str) -> Path:
-    """Where the shipped trained policy of ``task`` lives (``agents/<task>/model.zip``)."""
-    with resources.as_file(resources.files("dlrhit_gym.agents") / task_name(task) / "model.zip") as p:
+def baseline_path(task: str, level: int = 0) -> Path:
+    """Where the shipped trained policy of ``task`` at ``level`` lives: ``agents/<task>/model.zip`` (level 0),
+    ``agents/<task>/level-<level>/model.zip`` above."""
+    folder = resources.files("dlrhit_gym.agents") / task_name(task)
+    with resources.as_file(folder / (f"level-{level}/model.zip" if level else "model.zip")) as p:
         return Path(p)
+
+
+def task_level(task: str, env_kwargs: dict) -> int:
+    """The level that ``env_kwargs`` set for ``task`` (0 if none), checked (ValueError naming the range)."""
+    from .envs import env_class
+    from .envs.arguments import check_level
+
+    return check_level(env_class(env_id(task)), env_kwargs.get("level", 0))
+
+
+def shipped_levels(task: str) -> list[int]:
+    """The levels of ``task`` with a shipped trained policy."""
+    from .envs import env_class
+
+    return [k for k in range(env_class(env_id(task)).max_level + 1) if baseline_path(task, k).is_file()]

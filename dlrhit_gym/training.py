@@ -73,9 +73,11 @@ def ppo_rollout(steps: int, n_envs: int, n_steps: int, batch_size: int) -> tuple
     return best, batch(best * n_envs)
 
 
-def make_vec_env(task: str, n_envs: int, seed: int, env_kwargs: dict | None = None):
+def make_vec_env(task: str, n_envs: int, seed: int, env_kwargs: dict | None = None, residual: dict | None = None):
     """``n_envs`` monitored copies of the task, stepped on a thread pool when ``n_envs`` > 1
-    (:class:`~dlrhit_gym.envs.sb3_vec_env.ThreadedVecEnv`: the kernels release the GIL)."""
+    (:class:`~dlrhit_gym.envs.sb3_vec_env.ThreadedVecEnv`: the kernels release the GIL); with ``residual``
+    (``scale``, ``max_offset``) the actions are corrections to the scripted controller's
+    (:class:`~dlrhit_gym.envs.residual.ResidualAction`)."""
     require_sb3("training")
     from stable_baselines3.common.env_util import make_vec_env as sb3_make_vec_env
     from stable_baselines3.common.vec_env import DummyVecEnv
@@ -85,8 +87,13 @@ def make_vec_env(task: str, n_envs: int, seed: int, env_kwargs: dict | None = No
 
     at_least_one("n_envs", n_envs)
     vec_cls = ThreadedVecEnv if n_envs > 1 else DummyVecEnv
+    wrap = {}
+    if residual is not None:
+        from dlrhit_gym.envs.residual import ResidualAction
+
+        wrap = {"wrapper_class": ResidualAction, "wrapper_kwargs": residual}
     return sb3_make_vec_env(
-        f"dlrhit_gym:{env_id(task)}", n_envs=n_envs, seed=seed, env_kwargs=env_kwargs or {}, vec_env_cls=vec_cls
+        f"dlrhit_gym:{env_id(task)}", n_envs=n_envs, seed=seed, env_kwargs=env_kwargs or {}, vec_env_cls=vec_cls, **wrap
     )
 
 
@@ -105,10 +112,11 @@ class Plan:
 
 
 def plan_run(
-    task: str, cfg: dict, algo: str, steps, n_envs: int, eval_every, eval_episodes, algo_kwargs, demos
+    task: str, cfg: dict, algo: str, steps, n_envs: int, eval_every, eval_episodes, algo_kwargs, demos, residual=False
 ) -> Plan:
     """The :class:`Plan` of a run of ``algo`` on ``task`` with the config ``cfg`` and the given overrides (None: the
-    config's; with ``demos`` its ``[demos.train]`` table over ``[train]``)."""
+    config's; with ``demos`` its ``[demos.train]`` table over ``[train]``; with ``residual`` its
+    ``[residual.train]`` and ``[residual.<algo>]`` tables over ``[train]`` and ``[<algo>]``)."""
     run = cfg.get("train", {})
     demo_settings = None
     if demos:
@@ -116,6 +124,9 @@ def plan_run(
 
         demo_settings = settings(task, algo, cfg)
         run = {**run, **demo_settings.get("train", {})}
+    if residual:
+        run = {**run, **cfg.get("residual", {}).get("train", {})}
+        algo_kwargs = {**cfg.get("residual", {}).get(algo, {}), **(algo_kwargs or {})}
     steps = at_least_one("steps", steps if steps is not None else run.get("steps", 50_000))
     at_least_one("n_envs", n_envs)
     if eval_every is None:
@@ -159,6 +170,8 @@ def train(
     verbose: bool = False,
     demos: str | None = None,
     demo_episodes: int | None = None,
+    residual: float | None = None,
+    residual_offset: float | None = None,
 ) -> Path:
     """Train ``algo`` on ``task`` with the shipped hyperparameters (``algo_kwargs`` overrides some) and the
     config's env kwargs (``env_kwargs`` on top); returns the output directory (its ``summary.json`` holds the
@@ -170,7 +183,11 @@ def train(
     ``batch_size`` are fitted to ``steps`` (:func:`ppo_rollout`).  ``verbose`` prints the plan and any
     adjustment.  ``demos`` ("scripted": ``demo_episodes`` episodes of the scripted controller, seeds 20 000 +
     ``seed`` on; or a Minari dataset id) trains SAC with demonstrations (:mod:`dlrhit_gym.demos`, settings
-    from the config's ``[demos]`` table; its ``[demos.train]`` table, if any, sets the steps and evaluations)."""
+    from the config's ``[demos]`` table; its ``[demos.train]`` table, if any, sets the steps and evaluations).
+    ``residual`` (a scale in (0, 2]) trains corrections to the scripted controller's actions instead, with
+    ``residual_offset`` [m] an integrated x_d offset of at most that (:mod:`dlrhit_gym.envs.residual`): the
+    actor's mean starts at zero, so the first policy is the scripted controller, which the run also evaluates
+    before its first step; ``residual.json`` beside the model tells evaluation to add them the same way."""
     task = task_name(task)
     cls = algo_class(algo, "dlrhit-gym train")
     require("tensorboard", "rl", "dlrhit-gym train (TensorBoard logs)")
@@ -179,19 +196,21 @@ def train(
         require("tqdm", "rl", "the progress bar of dlrhit-gym train")
     say = print if verbose else (lambda *a, **k: None)
     cfg = load_config(task)
-    plan = plan_run(task, cfg, algo, steps, n_envs, eval_every, eval_episodes, algo_kwargs, demos)
+    plan = plan_run(task, cfg, algo, steps, n_envs, eval_every, eval_episodes, algo_kwargs, demos, residual is not None)
     set_threads(threads)
     kwargs = config_env_kwargs(cfg, env_kwargs)
     out = Path(out or Path("runs") / f"{task}-{algo}-s{seed}")
     out.mkdir(parents=True, exist_ok=True)
     (out / "command.txt").write_text((command or shlex.join(["dlrhit-gym", *sys.argv[1:]])) + "\n")
     say(_plan_text(task, algo, cfg, plan, n_envs, seed, threads, out))
-    env, eval_env = _training_envs(task, n_envs, seed, kwargs, cfg)
+    residual = _residual_run(out, residual, residual_offset, demos, algo)
+    env, eval_env = _training_envs(task, n_envs, seed, kwargs, cfg, residual)
     source = (demos, demo_episodes, kwargs)
-    model, demo_summary = _model(task, cls, algo, cfg, plan, env, seed, out, source, say)
-    wall = _learn(model, env, eval_env, out, plan, n_envs, progress_bar, algo)
+    model, demo_summary = _model(task, cls, algo, cfg, plan, env, seed, out, source, say, residual is not None)
+    wall = _learn(model, env, eval_env, out, plan, n_envs, progress_bar, algo, residual is not None)
     write_learning_curve(out, title=f"{algo.upper()} on {env_id(task)} (seed {seed})", wall_time_s=wall)
     run = {"task": task, "env_id": env_id(task), "algo": algo, "seed": seed, "n_envs": n_envs, "threads": threads}
+    run["residual"] = residual
     _write_summary(out, run, model, plan, wall, kwargs, demo_summary)
     return out
 
@@ -221,16 +240,41 @@ def _write_summary(out: Path, run: dict, model, plan: Plan, wall: float, env_kwa
         "env_kwargs": env_kwargs,
         "notes": plan.notes,
         "demonstrations": demos,
+        "residual": run["residual"],
         "final_evaluation": last_evaluation(out),
     }
     (out / "summary.json").write_text(json.dumps(summary, indent=2, default=str) + "\n")
 
 
-def _training_envs(task: str, n_envs: int, seed: int, env_kwargs: dict, cfg: dict):
+def _residual_run(out: Path, scale, max_offset, demos, algo: str) -> dict | None:
+    """The checked residual settings of a run (None: none), written to ``residual.json`` in ``out``."""
+    if scale is None:
+        if max_offset is not None:
+            raise ValueError("residual_offset needs residual (a scale)")
+        return None
+    from .envs.residual import RESIDUAL_FILE, check_offset, check_scale
+
+    if demos or algo != "sac":
+        raise ValueError("residual runs train SAC without --demos (the scripted controller is their start)")
+    settings = {"scale": check_scale(scale), "max_offset": check_offset(max_offset)}
+    (out / RESIDUAL_FILE).write_text(json.dumps({"base": "scripted", **settings}) + "\n")
+    return settings
+
+
+def _zero_mean_action(model) -> None:
+    """Zero the actor's mean layer: its deterministic action is 0, the residual policy the scripted one."""
+    import torch
+
+    with torch.no_grad():
+        model.actor.mu.weight.zero_()
+        model.actor.mu.bias.zero_()
+
+
+def _training_envs(task: str, n_envs: int, seed: int, env_kwargs: dict, cfg: dict, residual: dict | None = None):
     """The training and evaluation envs (seeds ``seed`` and ``seed + 10 000`` on), observations standardised
     where the config says so (running statistics, the tallies scaled by their bounds)."""
-    env = make_vec_env(task, n_envs, seed, env_kwargs)
-    eval_env = make_vec_env(task, 1, seed + 10_000, env_kwargs)
+    env = make_vec_env(task, n_envs, seed, env_kwargs, residual)
+    eval_env = make_vec_env(task, 1, seed + 10_000, env_kwargs, residual)
     if cfg.get("train", {}).get("normalize_observations", False):
         from stable_baselines3.common.vec_env import VecNormalize
 
@@ -243,10 +287,11 @@ def _training_envs(task: str, n_envs: int, seed: int, env_kwargs: dict, cfg: dic
     return env, eval_env
 
 
-def _model(task: str, cls, algo: str, cfg: dict, plan: Plan, env, seed: int, out: Path, source: tuple, say):
+def _model(task: str, cls, algo: str, cfg: dict, plan: Plan, env, seed: int, out: Path, source: tuple, say, residual):
     """The SB3 model of the run (HER's buffer where the config has ``[her]``), and with demonstrations
     (``source``: the ``--demos`` value, the episodes, the env kwargs) its demonstration buffer, cloned warm
-    start and cloning term; returns the model and the summary of the demonstrations (None without)."""
+    start and cloning term; with ``residual`` its actor's mean action zero; returns the model and the summary
+    of the demonstrations (None without)."""
     from stable_baselines3 import HerReplayBuffer
 
     hyper = dict(plan.hyper)
@@ -266,6 +311,8 @@ def _model(task: str, cls, algo: str, cfg: dict, plan: Plan, env, seed: int, out
         }
     policy = "MultiInputPolicy" if isinstance(env.observation_space, gym.spaces.Dict) else "MlpPolicy"
     model = cls(policy, env, seed=seed, verbose=0, tensorboard_log=str(out / "tb"), device="cpu", **hyper)
+    if residual:
+        _zero_mean_action(model)
     if demo is None:
         return model, None
     return model, _learn_from_demonstrations(
@@ -297,14 +344,16 @@ def _learn_from_demonstrations(model, demo: dict, source: str, batch: int, steps
     }
 
 
-def _learn(model, env, eval_env, out: Path, plan: Plan, n_envs: int, progress_bar: bool, algo: str) -> float:
-    """``model.learn`` with the evaluation and checkpoint callbacks; saves the model and its statistics,
-    closes the envs; returns the wall time [s]."""
+def _learn(model, env, eval_env, out: Path, plan: Plan, n_envs: int, progress_bar: bool, algo: str, at_start: bool):
+    """``model.learn`` with the evaluation and checkpoint callbacks (``at_start``, a residual run: an evaluation
+    before the first step too, and the observation statistics frozen once learning starts); saves the model and
+    its statistics, closes the envs; returns the wall time [s]."""
     from .callbacks import training_callbacks
 
     per_env = max(1, plan.eval_every // n_envs)
     save_freq = max(per_env, plan.steps // (MIN_EVALUATIONS * n_envs))
-    callbacks = training_callbacks(eval_env, out, per_env, plan.eval_episodes, save_freq)
+    freeze = int(plan.hyper.get("learning_starts", 100)) if at_start else None  # residual runs: after the start
+    callbacks = training_callbacks(eval_env, out, per_env, plan.eval_episodes, save_freq, at_start, freeze)
     t0 = time.perf_counter()
     try:
         model.learn(total_timesteps=plan.steps, callback=callbacks, progress_bar=progress_bar, tb_log_name=algo)

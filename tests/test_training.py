@@ -231,17 +231,21 @@ def test_policy_of_another_task_is_a_short_clear_error():
 
 
 def _shipped():
+    """(task, folder) of every shipped agent: ``agents/<task>/`` (level 0) and ``agents/<task>/level-<L>/``."""
     root = resources.files("dlrhit_gym.agents")
-    return [t for t in TASKS if (root / t / "evaluation.json").is_file()]
+    folders = ["", *(f"level-{k}" for k in range(1, 3))]
+    return [(t, f) for t in TASKS for f in folders if (root / t / f / "evaluation.json").is_file()]
 
 
 @pytest.mark.rl
-@pytest.mark.parametrize("task", _shipped())
-def test_shipped_baseline_reproduces_its_recorded_evaluation(task, capsys):
-    """``agents/<task>/evaluation.json`` is what its recorded command prints: the same keys, aggregates that
-    are those of its per-episode records, and, run again on its first 10 episodes, the same episodes (bit for
-    bit on the recorded versions, since evaluation is deterministic; elsewhere the same successes but one)."""
-    recorded = json.loads((resources.files("dlrhit_gym.agents") / task / "evaluation.json").read_text())
+@pytest.mark.parametrize(("task", "folder"), _shipped())
+def test_shipped_baseline_reproduces_its_recorded_evaluation(task, folder, capsys):
+    """``agents/<task>/[level-<L>/]evaluation.json`` is what its recorded command prints: the same keys,
+    aggregates that are those of its per-episode records, and, run again on its first 10 episodes, the same
+    episodes (bit for bit on the recorded versions, since evaluation is deterministic; elsewhere the same
+    successes but one)."""
+    recorded = json.loads((resources.files("dlrhit_gym.agents") / task / folder / "evaluation.json").read_text())
+    assert recorded["env_kwargs"].get("level", 0) == (int(folder.split("-")[1]) if folder else 0)
     argv = shlex.split(recorded["command"])
     assert argv[:4] == ["dlrhit-gym", "evaluate", task, "--baseline"] and argv[-1] == "--json"
     n, episodes = 10, recorded["episodes"]

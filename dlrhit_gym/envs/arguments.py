@@ -73,6 +73,31 @@ def arguments_table(cls) -> str:
     return "\n".join(lines)
 
 
+def check_level(cls, level) -> int:
+    """``level`` of task class ``cls``: an integer from 0 to ``cls.max_level`` (ValueError otherwise)."""
+    integer = isinstance(level, (int, np.integer)) and not isinstance(level, (bool, np.bool_))
+    if not integer or not 0 <= level <= cls.max_level:
+        raise ValueError(
+            f"level must be an integer from 0 to {cls.__name__}.max_level = {cls.max_level}, got {level!r}"
+        )
+    return int(level)
+
+
+def levels_table(cls) -> str:
+    """The reStructuredText Levels table of a task class: what each level above 0 sets."""
+    rows = [
+        (str(k), ", ".join(f"``{n}`` = {_fmt_default(v)}" for n, v in overrides.items()) or "the task as above")
+        for k, overrides in enumerate(cls.levels)
+    ]
+    w = max(len("level"), *(len(r[0]) for r in rows))
+    rule = f"    {'=' * w}  {'=' * 90}"
+    lines = ["", "    Levels (``gym.make(id, level=L)``; keyword arguments given beside it win)", "", rule]
+    lines += [f"    {'level':<{w}}  task constants", rule]
+    lines += [f"    {k:<{w}}  {text}" for k, text in rows]
+    lines.append(rule)
+    return "\n".join(lines)
+
+
 def with_sensor_noise(params, sensor_noise):
     """``params`` (a :class:`~dlrhit_gym.HandParams`) with the envs' ``sensor_noise`` argument applied: True (the
     nominal sensors), False (perfect: no quantization, no noise) or a factor >= 0 on the torque-sensor noise."""

@@ -82,7 +82,16 @@ from ..contacts import contact_forces
 from ..hand import ContactSamples, Hand, SimulationUnstable
 from ..params import DISTAL_MAP, HandParams
 from ..workspace import CollisionCheck, fingertip_box, joint_limits
-from .arguments import arguments_table, check_choice, positive, task_value, value_range, with_sensor_noise
+from .arguments import (
+    arguments_table,
+    check_choice,
+    check_level,
+    levels_table,
+    positive,
+    task_value,
+    value_range,
+    with_sensor_noise,
+)
 from .controls import CONTROLS, ImpedanceActionMap, make_control
 from .observations import observation_layout
 from .randomization import ModelRandomizer
@@ -128,6 +137,8 @@ class DLRHitEnv(gym.Env):
     render_mode : None | "rgb_array" | "human"; width, height : image size; camera : None (the task's
         framing), a camera name of the model ("task_view", "hand_view"), or a dict of free-camera settings
         (lookat, distance, azimuth, elevation).
+    level : the task's level of difficulty, 0 (the task as stated, the default) to the class's ``max_level``;
+        each level is a set of the task's constants (its Levels table); keyword arguments beside it win.
     """
 
     metadata = {"render_modes": list(RENDER_MODES), "render_fps": 25}
@@ -137,10 +148,22 @@ class DLRHitEnv(gym.Env):
     [unit]; their defaults are the class attributes of the same name (an Arguments table is appended to
     each task's docstring)."""
 
+    levels: tuple[dict[str, object], ...] = ({},)
+    """The task's levels of difficulty, ``gym.make(id, level=L)``: level L sets the task constants of
+    ``levels[L]`` (names of :attr:`parameters`); level 0 is the task as its class states it."""
+    max_level: int = 0
+    """The hardest level: ``len(levels) - 1``."""
+
     def __init_subclass__(cls, **kwargs):
         super().__init_subclass__(**kwargs)
+        unknown = {name for overrides in cls.levels for name in overrides} - set(cls.parameters)
+        if cls.levels[0] or unknown:
+            raise TypeError(f"{cls.__name__}.levels: level 0 must be {{}}, levels set only parameters: {unknown}")
+        cls.max_level = len(cls.levels) - 1
         if cls.parameters and cls.__doc__ and "Arguments" not in cls.__doc__:
             cls.__doc__ = cls.__doc__.rstrip() + "\n" + arguments_table(cls) + "\n"
+        if cls.max_level and cls.__doc__ and "Levels" not in cls.__doc__:
+            cls.__doc__ = cls.__doc__.rstrip() + "\n" + levels_table(cls) + "\n"
 
     # --- task description (subclasses override)
     scene: str = "free"
@@ -197,9 +220,12 @@ class DLRHitEnv(gym.Env):
         width: int = 640,
         height: int = 480,
         camera=None,
+        level: int = 0,
         **task_kwargs,
     ):
-        for name, value in task_kwargs.items():  # the task's own constants (its Arguments table)
+        self.level = check_level(type(self), level)
+        # the task's own constants (its Arguments table): the level's, the keyword arguments over them
+        for name, value in {**self.levels[self.level], **task_kwargs}.items():
             if name not in self.parameters:  # Python's TypeError: wrappers (TorchRL's GymEnv) probe for it
                 raise TypeError(
                     f"{type(self).__name__}.__init__() got an unexpected keyword argument {name!r}; "

@@ -80,6 +80,14 @@ class FingerPressEnv(DLRHitEnv):
         "wall_shift": "wall shifted by up to ± this along its normal [m]",
         "max_tilt": "wall tilted by up to this [rad]",
     }
+    # Levels: the target comes closer to the force limit, so the approach and the force ramp must not overshoot
+    # (the scripted press, integrating the force error at gain 0.5, overshoots F* = 5-7.5 N by 2.1-2.8 N),
+    # and the wall lies further off and more tilted
+    levels = (
+        {},
+        {"force_range": (3.0, 6.5)},
+        {"force_range": (5.0, 7.5), "wall_shift": 0.006, "max_tilt": float(np.deg2rad(25.0))},
+    )
     # side-on to the wall (whose normal is about world +x): the pad, the wall face and the contact in view
     camera_config = {"lookat": (0.15, 0.04, 0.135), "distance": 0.15, "azimuth": 90.0, "elevation": -10.0}
 

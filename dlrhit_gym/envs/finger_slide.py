@@ -94,6 +94,9 @@ class FingerSlideEnv(DLRHitEnv):
         "contact_friction": "sliding friction of the table",
         "success_reward": "reward per step while the success test passes",
     }
+    # Levels: a rougher table.  The drag μ F* grows, and the tip sticks and slips: the scripted wipe chatters
+    # out of the force band (band fraction 0.80-0.91 at μ = 0.25, 0.9 needed); a slower stroke holds it longer
+    levels = ({}, {"contact_friction": 0.2}, {"contact_friction": 0.25})
     camera_config = {"lookat": (0.12, 0.04, 0.12), "distance": 0.24, "azimuth": 135.0, "elevation": -25.0}
 
     def _setup(self):

@@ -102,6 +102,8 @@ class HandGraspEnv(DLRHitEnv):
         "mass_range": "object mass drawn from [kg]",
         "touch_force": "a finger senses contact above this step-averaged force estimate [N]",
     }
+    # Levels: heavier objects (of unknown mass) and stronger pushes: a 2 N pinch (the scripted grip) no longer holds
+    levels = ({}, {"mass_range": (0.05, 0.2)}, {"mass_range": (0.15, 0.3), "push_scale": (0.6, 1.5)})
     open_posture = {"thumb": (-15.0, 35.0, 50.0), "other": (0.0, 10.0, 10.0)}  # deg: thumb tucked under the palm
     camera_config = {"lookat": (0.165, -0.005, 0.12), "distance": 0.3, "azimuth": 160.0, "elevation": -20.0}
 

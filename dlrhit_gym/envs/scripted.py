@@ -88,13 +88,14 @@ class FingerReachPolicy(ScriptedPolicy):
 
 
 class FingerPressPolicy(ScriptedPolicy):
-    """Approach along −n until the sensed force rises, then put x_d F*/K beyond the contact point and
-    integrate the sensed normal-force error into x_d."""
+    """Approach along −n until the sensed force rises, then put x_d F*/K (``touch_depth`` of it) beyond the
+    contact point and integrate the sensed normal-force error into x_d."""
 
     stiffness = 300.0
     approach_step = 0.0015  # m per step toward the wall
     contact_force = 0.3  # N: the sensed normal force that ends the approach
     gain = 0.5  # of the force error per step
+    touch_depth = 1.0  # x_d goes this fraction of F*/K beyond the contact point at the touch
 
     def reset(self):
         self.contact = None
@@ -110,7 +111,7 @@ class FingerPressPolicy(ScriptedPolicy):
             if fn < self.contact_force:
                 return self.action(obs, (xd - self.approach_step * n)[None])
             self.contact = tip.copy()
-            self.depth = fs / k
+            self.depth = self.touch_depth * fs / k
         else:
             self.depth += self.gain * (fs - fn) / k
         return self.action(obs, (self.contact - self.depth * n)[None])
