@@ -111,8 +111,6 @@ class ResidualAction(gym.Wrapper):
         if not isinstance(env.observation_space, gym.spaces.Box):
             raise ValueError(f"residual actions need a Box observation, got {env.observation_space}")
         self.residual = Residual(env, scale, max_offset)
-        self.scale, self.max_offset = self.residual.scale, self.residual.max_offset
-        self.base = self.residual.base
         inner, extra = env.observation_space, self.residual.extra
         self.observation_space = gym.spaces.Box(
             np.concatenate([inner.low, -np.ones(extra)]),
@@ -122,7 +120,7 @@ class ResidualAction(gym.Wrapper):
         layout = dict(env.unwrapped.observation_layout)
         n0, size = inner.shape[0], self.residual.size
         layout["base_action"] = slice(n0, n0 + size)
-        if self.max_offset:
+        if self.residual.max_offset:
             layout["residual_offset"] = slice(n0 + size, n0 + extra)
         self.observation_layout = layout
 
