@@ -6,6 +6,8 @@
     <global offwidth="640" offheight="480"/>
   </visual>
   <asset>
+    <texture name="sky" type="skybox" builtin="gradient" rgb1="0.62 0.7 0.8" rgb2="0.2 0.22 0.26"
+             width="64" height="64"/>
     <texture name="grid" type="2d" builtin="checker" rgb1="0.25 0.27 0.3" rgb2="0.3 0.32 0.35"
              width="256" height="256"/>
     <material name="grid" texture="grid" texrepeat="8 8"/>

@@ -43,9 +43,7 @@ def successes(task: str, level: int, settings: dict, seeds) -> list[bool]:
     """Each episode's success of the scripted controller of ``task`` at ``level`` with its attributes
     ``settings``."""
     env = gym.make(env_id(task), **task_env_kwargs(task, {"level": level}))
-    policy = scripted_policy(env)
-    for name, value in settings.items():
-        setattr(policy, name, value)
+    policy = scripted_policy(env).configure(settings)
     out = [bool(run_episode(env, policy, s).success) for s in seeds]
     env.close()
     return out

@@ -241,6 +241,15 @@ def _add_train_demos_and_seeds(tp: argparse.ArgumentParser) -> None:
         help="with --residual: the x_d components move an offset from the scripted x_d, of at most METRES "
         "(e.g. 0.02), instead of adding to the scripted step",
     )
+    tp.add_argument(
+        "--residual-base",
+        type=_key_value,
+        nargs="+",
+        default=None,
+        metavar="NAME=NUMBER",
+        help="with --residual: settings of the scripted controller under the corrections (e.g. gain=0.1; "
+        "benchmarks/results/levels/table.md has those searched on validation episodes)",
+    )
     tp.add_argument("--workers", type=_positive, default=1, help="with --seeds: local processes (default: 1)")
     tp.add_argument(
         "--ray", default=None, metavar="ADDRESS", help="with --seeds: Ray tasks at ADDRESS ('local': started here)"
@@ -402,6 +411,7 @@ def _train(args: argparse.Namespace) -> None:
         "demo_episodes": args.demo_episodes,
         "residual": args.residual,
         "residual_offset": args.residual_offset,
+        "residual_base": dict(args.residual_base) if args.residual_base else None,
         "env_kwargs": _env_kwargs(args),
     }
     if args.seeds:

@@ -183,10 +183,11 @@ def make_actor(task: str, env: gym.Env, policy: Path | None, env_kwargs: dict) -
 
 
 def residual_settings(policy: Path) -> dict | None:
-    """``scale`` and ``max_offset`` of the residual actions ``policy`` was trained on (its ``residual.json``),
-    None if it was not."""
+    """``scale``, ``max_offset`` and ``base_settings`` of the residual actions ``policy`` was trained on (its
+    ``residual.json``), None if it was not."""
     file = Path(policy).parent / RESIDUAL_FILE
     if not file.is_file():
         return None
     saved = json.loads(file.read_text())
-    return {"scale": check_scale(saved["scale"]), "max_offset": check_offset(saved.get("max_offset"))}
+    settings = {"scale": check_scale(saved["scale"]), "max_offset": check_offset(saved.get("max_offset"))}
+    return {**settings, "base_settings": saved.get("base_settings")}

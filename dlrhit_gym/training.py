@@ -172,6 +172,7 @@ def train(
     demo_episodes: int | None = None,
     residual: float | None = None,
     residual_offset: float | None = None,
+    residual_base: dict | None = None,
 ) -> Path:
     """Train ``algo`` on ``task`` with the shipped hyperparameters (``algo_kwargs`` overrides some) and the
     config's env kwargs (``env_kwargs`` on top); returns the output directory (its ``summary.json`` holds the
@@ -184,16 +185,15 @@ def train(
     adjustment.  ``demos`` ("scripted": ``demo_episodes`` episodes of the scripted controller, seeds 20 000 +
     ``seed`` on; or a Minari dataset id) trains SAC with demonstrations (:mod:`dlrhit_gym.demos`, settings
     from the config's ``[demos]`` table; its ``[demos.train]`` table, if any, sets the steps and evaluations).
-    ``residual`` (a scale in (0, 2]) trains corrections to the scripted controller's actions instead, with
-    ``residual_offset`` [m] an integrated x_d offset of at most that (:mod:`dlrhit_gym.envs.residual`): the
-    actor's mean starts at zero, so the first policy is the scripted controller, which the run also evaluates
-    before its first step; ``residual.json`` beside the model tells evaluation to add them the same way."""
+    ``residual`` (a scale in (0, 2]) trains corrections to the scripted controller's actions instead (its own
+    settings ``residual_base``, name → number), with ``residual_offset`` [m] an integrated x_d offset of at
+    most that (:mod:`dlrhit_gym.envs.residual`): the actor's mean starts at zero, so the first policy is the
+    scripted controller, evaluated before the first step; ``residual.json`` tells evaluation the same."""
     task = task_name(task)
     cls = algo_class(algo, "dlrhit-gym train")
     require("tensorboard", "rl", "dlrhit-gym train (TensorBoard logs)")
-    if progress_bar:
-        require("rich", "rl", "the progress bar of dlrhit-gym train")
-        require("tqdm", "rl", "the progress bar of dlrhit-gym train")
+    for module in ("rich", "tqdm") if progress_bar else ():
+        require(module, "rl", "the progress bar of dlrhit-gym train")
     say = print if verbose else (lambda *a, **k: None)
     cfg = load_config(task)
     plan = plan_run(task, cfg, algo, steps, n_envs, eval_every, eval_episodes, algo_kwargs, demos, residual is not None)
@@ -203,7 +203,7 @@ def train(
     out.mkdir(parents=True, exist_ok=True)
     (out / "command.txt").write_text((command or shlex.join(["dlrhit-gym", *sys.argv[1:]])) + "\n")
     say(_plan_text(task, algo, cfg, plan, n_envs, seed, threads, out))
-    residual = _residual_run(out, residual, residual_offset, demos, algo)
+    residual = _residual_run(out, residual, residual_offset, residual_base, demos, algo)
     env, eval_env = _training_envs(task, n_envs, seed, kwargs, cfg, residual)
     source = (demos, demo_episodes, kwargs)
     model, demo_summary = _model(task, cls, algo, cfg, plan, env, seed, out, source, say, residual is not None)
@@ -246,28 +246,60 @@ def _write_summary(out: Path, run: dict, model, plan: Plan, wall: float, env_kwa
     (out / "summary.json").write_text(json.dumps(summary, indent=2, default=str) + "\n")
 
 
-def _residual_run(out: Path, scale, max_offset, demos, algo: str) -> dict | None:
+def _residual_run(out: Path, scale, max_offset, base_settings, demos, algo: str) -> dict | None:
     """The checked residual settings of a run (None: none), written to ``residual.json`` in ``out``."""
     if scale is None:
-        if max_offset is not None:
-            raise ValueError("residual_offset needs residual (a scale)")
+        for name, value in (("residual_offset", max_offset), ("residual_base", base_settings)):
+            if value is not None:
+                raise ValueError(f"{name} needs residual (a scale)")
         return None
     from .envs.residual import RESIDUAL_FILE, check_offset, check_scale
 
     if demos or algo != "sac":
         raise ValueError("residual runs train SAC without --demos (the scripted controller is their start)")
     settings = {"scale": check_scale(scale), "max_offset": check_offset(max_offset)}
+    if base_settings:
+        settings["base_settings"] = dict(base_settings)  # checked by the controller when the envs are made
     (out / RESIDUAL_FILE).write_text(json.dumps({"base": "scripted", **settings}) + "\n")
     return settings
 
 
-def _zero_mean_action(model) -> None:
-    """Zero the actor's mean layer: its deterministic action is 0, the residual policy the scripted one."""
+def _zero_mean_action(model, initial_std: float | None = None) -> None:
+    """Zero the actor's mean layer: its deterministic action is 0, the residual policy the scripted one; with
+    ``initial_std`` (the config's ``[residual]`` ``initial_std``) its exploration starts at that standard
+    deviation (before the tanh) in every state, so that the first episodes stay near the scripted controller."""
     import torch
 
     with torch.no_grad():
         model.actor.mu.weight.zero_()
         model.actor.mu.bias.zero_()
+        if initial_std is not None:
+            from .demos import non_negative
+
+            if not non_negative("[residual] initial_std", initial_std) > 0:
+                raise ValueError(f"[residual] initial_std must be > 0, got {initial_std!r}")
+            model.actor.log_std.weight.zero_()
+            model.actor.log_std.bias.fill_(math.log(initial_std))
+
+
+def _hold_actor(model, steps: int) -> None:
+    """Drop the actor's gradient for its first ``steps`` environment steps (the config's ``[residual]``
+    ``critic_warmup_steps``): the critic learns the base controller's values before the actor follows them, so
+    the first updates of a critic fresh from initialisation do not move the policy off the base's level."""
+    from .demos import non_negative
+
+    non_negative("[residual] critic_warmup_steps", steps)
+    if steps == 0:
+        return
+    optimizer = model.actor.optimizer
+    step = optimizer.step
+
+    def step_after_warmup(*args, **kwargs):
+        if model.num_timesteps < steps:
+            optimizer.zero_grad()
+        return step(*args, **kwargs)
+
+    optimizer.step = step_after_warmup
 
 
 def _training_envs(task: str, n_envs: int, seed: int, env_kwargs: dict, cfg: dict, residual: dict | None = None):
@@ -312,7 +344,9 @@ def _model(task: str, cls, algo: str, cfg: dict, plan: Plan, env, seed: int, out
     policy = "MultiInputPolicy" if isinstance(env.observation_space, gym.spaces.Dict) else "MlpPolicy"
     model = cls(policy, env, seed=seed, verbose=0, tensorboard_log=str(out / "tb"), device="cpu", **hyper)
     if residual:
-        _zero_mean_action(model)
+        settings = cfg.get("residual", {})
+        _zero_mean_action(model, settings.get("initial_std"))
+        _hold_actor(model, int(settings.get("critic_warmup_steps", 0)))
     if demo is None:
         return model, None
     return model, _learn_from_demonstrations(

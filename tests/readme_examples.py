@@ -8,7 +8,7 @@ import re
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
-READMES = ("README.md", "agents/README.md")
+READMES = ("README.md", "agents/README.md", *sorted(f"docs/{p.name}" for p in (ROOT / "docs").glob("*.md")))
 _FENCE = re.compile(r"^```(\w*)\s*$")
 
 
@@ -33,17 +33,26 @@ def python_examples() -> list[tuple[str, int, str]]:
     return [(r, line, code) for r in READMES for line, code in code_blocks(r, "python")]
 
 
+def section_commands(heading: str) -> list[str]:
+    """The shell lines of the first bash block after the README's ``## heading`` (comments dropped)."""
+    lines = (ROOT / "README.md").read_text().splitlines()
+    start = lines.index(f"## {heading}") + 1
+    for line, code in code_blocks("README.md", "bash"):
+        if line > start:
+            return [
+                c.split("  # ")[0].strip() for c in code.splitlines() if c.strip() and not c.lstrip().startswith("#")
+            ]
+    raise ValueError(f"README.md has no bash block in its {heading} section")
+
+
 def quickstart_commands() -> list[str]:
     """The shell lines of the README's Quickstart block (the first bash block after its heading)."""
-    lines = (ROOT / "README.md").read_text().splitlines()
-    heading = lines.index("## Quickstart") + 1
-    for line, code in code_blocks("README.md", "bash"):
-        if line > heading:
-            return [c for c in code.splitlines() if c.strip() and not c.lstrip().startswith("#")]
-    raise ValueError("README.md has no bash block in its Quickstart section")
+    return section_commands("Quickstart")
 
 
-if __name__ == "__main__":  # .ci/run: print Quickstart line N (1-based)
+if __name__ == "__main__":  # .ci/run: print Quickstart line N (1-based), or the docs command ("docs")
     import sys
 
-    print(quickstart_commands()[int(sys.argv[1]) - 1])
+    print(
+        section_commands("Documentation")[0] if sys.argv[1] == "docs" else quickstart_commands()[int(sys.argv[1]) - 1]
+    )

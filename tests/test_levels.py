@@ -270,3 +270,75 @@ def test_a_shipped_level_agent_climbs_from_the_scripted_level_and_beats_it_by_30
     row = next(r for r in _level_rows() if r["task"] == task and r["level"] == level)
     assert recorded["seeds"][0] == row["first_seed"] == TEST_SEEDS[0] and recorded["episodes"] == row["episodes"]
     assert recorded["success_rate"] >= row["scripted"] + 0.3
+
+
+def test_the_scripted_settings_are_checked_and_set():
+    env = gym.make("DLRHit/FingerPress-v0")
+    policy = scripted_policy(env)
+    assert set(policy.parameters()) >= {"gain", "touch_depth", "stiffness"}
+    assert policy.configure({"gain": 0.1}) is policy and policy.gain == 0.1
+    assert type(policy).gain == 0.5  # the class keeps its default
+    for bad, match in (({"gian": 0.1}, "has no setting 'gian'; it has"), ({"gain": float("nan")}, "finite number"),
+                       ({"gain": True}, "finite number")):  # fmt: skip
+        with pytest.raises(ValueError, match=match):
+            scripted_policy(env).configure(bad)
+    reach = scripted_policy(gym.make("DLRHit/HandReach-v0"))
+    with pytest.raises(ValueError, match="move_steps must be a whole number"):
+        reach.configure({"move_steps": 2.5})
+    assert reach.configure({"move_steps": 10.0}).move_steps == 10 and isinstance(reach.move_steps, int)
+
+
+def test_a_residual_on_configured_settings_starts_at_that_controller():
+    """``base_settings`` change the controller under the corrections: a zero residual replays the scripted
+    controller with those settings, not the default one."""
+    make = task_env_kwargs("FingerPress", {"level": 2})
+    plain = gym.make("DLRHit/FingerPress-v0", **make)
+    gentle = run_episode(plain, scripted_policy(plain).configure({"gain": 0.1}), seed=5)
+    default = run_episode(plain, scripted_policy(plain), seed=5)
+    wrapped = ResidualAction(gym.make("DLRHit/FingerPress-v0", **make), base_settings={"gain": 0.1})
+    zero = run_episode(wrapped, lambda obs: np.zeros(wrapped.action_space.shape), seed=5)
+    assert zero.rewards == gentle.rewards and zero.rewards != default.rewards
+
+
+@pytest.mark.rl
+def test_a_residual_run_records_its_base_settings_and_evaluation_applies_them(tmp_path):
+    from dlrhit_gym.evaluation import evaluate
+    from dlrhit_gym.training import train
+
+    kw = {"level": 2}
+    algo = {"learning_starts": 1000, "batch_size": 32, "buffer_size": 2000}
+    run = {"eval_every": 100, "eval_episodes": 1, "progress_bar": False, "algo_kwargs": algo, "env_kwargs": kw}
+    out = train("FingerPress", steps=100, out=tmp_path, residual=0.3, residual_base={"gain": 0.1}, **run)
+    assert json.loads((out / "residual.json").read_text())["base_settings"] == {"gain": 0.1}
+    model = evaluate("FingerPress", policy=out / "model.zip", episodes=2, seed=TEST_SEEDS[0], env_kwargs=kw)
+    env = gym.make("DLRHit/FingerPress-v0", **task_env_kwargs("FingerPress", kw))
+    gentle = [run_episode(env, scripted_policy(env).configure({"gain": 0.1}), s).total_reward for s in TEST_SEEDS[:2]]
+    assert model["episode_returns"] == pytest.approx(gentle, rel=1e-6)
+    with pytest.raises(ValueError, match="residual_base needs residual"):
+        train("FingerPress", steps=10, out=tmp_path / "x", progress_bar=False, residual_base={"gain": 0.1})
+
+
+@pytest.mark.rl
+@pytest.mark.parametrize("warmup", [0, 10_000])
+def test_the_critic_warmup_holds_the_actor_at_the_scripted_controller(tmp_path, monkeypatch, warmup):
+    """With ``[residual] critic_warmup_steps`` beyond the run, the critic learns and the actor's mean layer stays
+    zero (the policy the scripted controller) and its exploration at ``initial_std``; without, the first
+    gradient steps move both."""
+    import math
+
+    import torch
+
+    import dlrhit_gym.training as training
+
+    cfg = training.load_config("FingerPress")
+    cfg["residual"] = {**cfg.get("residual", {}), "critic_warmup_steps": warmup, "initial_std": 0.1}
+    monkeypatch.setattr(training, "load_config", lambda task: cfg)
+    out = _residual_run(tmp_path, 120, 1, {"learning_starts": 50, "batch_size": 16, "buffer_size": 500}, {"level": 2})
+    from stable_baselines3 import SAC
+
+    model = SAC.load(out / "model.zip", device="cpu")
+    mu = torch.cat([model.actor.mu.weight.ravel(), model.actor.mu.bias.ravel()])
+    assert bool((mu == 0).all()) == (warmup > 0)
+    log_std = model.actor.log_std
+    held = bool((log_std.weight == 0).all()) and bool(torch.allclose(log_std.bias, torch.tensor(math.log(0.1))))
+    assert held == (warmup > 0)

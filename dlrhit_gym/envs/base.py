@@ -95,7 +95,7 @@ from .arguments import (
 from .controls import CONTROLS, ImpedanceActionMap, make_control
 from .observations import observation_layout
 from .randomization import ModelRandomizer
-from .rendering import SceneRenderer
+from .rendering import SceneRenderer, command_overlay
 
 IMPEDANCE_MODES = ("fixed", "variable_kp", "variable")
 TARGET_MODES = ("delta", "absolute")
@@ -137,6 +137,8 @@ class DLRHitEnv(gym.Env):
     render_mode : None | "rgb_array" | "human"; width, height : image size; camera : None (the task's
         framing), a camera name of the model ("task_view", "hand_view"), or a dict of free-camera settings
         (lookat, distance, azimuth, elevation).
+    show_command : draw the impedance command into rendered frames: x_d joined to the fingertip, K_x as an
+        ellipsoid around it, and the true and sensed contact forces as arrows (:mod:`.rendering`); default False.
     level : the task's level of difficulty, 0 (the task as stated, the default) to the class's ``max_level``;
         each level is a set of the task's constants (its Levels table); keyword arguments beside it win.
     """
@@ -220,6 +222,7 @@ class DLRHitEnv(gym.Env):
         width: int = 640,
         height: int = 480,
         camera=None,
+        show_command: bool = False,
         level: int = 0,
         **task_kwargs,
     ):
@@ -325,6 +328,9 @@ class DLRHitEnv(gym.Env):
         self.metadata = {**type(self).metadata, "render_fps": self.policy_hz}
         self.render_mode = render_mode
         self.width, self.height = int(width), int(height)
+        if not isinstance(show_command, bool | np.bool_):
+            raise ValueError(f"show_command must be True or False, got {show_command!r}")
+        self.show_command = bool(show_command)
         self._renderer = SceneRenderer(
             self.model, self.data, render_mode, self.width, self.height, camera, self.camera_config
         )
@@ -598,7 +604,16 @@ class DLRHitEnv(gym.Env):
         if self.render_mode is None:
             gym.logger.warn("render() called without a render_mode; pass render_mode='rgb_array' or 'human'")
             return None
-        return self._renderer.render(self.render_markers())
+        shapes = self.command_shapes() if self.show_command else []
+        return self._renderer.render(self.render_markers(), shapes)
+
+    def command_shapes(self) -> list:
+        """What ``show_command`` draws (:func:`~dlrhit_gym.envs.rendering.command_overlay`): x_d, K_x, and the
+        true and sensed contact forces of each finger."""
+        impedance = self.control == "impedance"
+        x_d = np.asarray(self.controller.x_d, float) if impedance else None
+        k = np.asarray(self.controller.stiffness, float) if impedance else None
+        return command_overlay(self.hand.tip_position(), x_d, k, self.true_tip_forces(), self.force_estimates())
 
     def render_markers(self) -> list[tuple[np.ndarray, tuple[float, float, float, float]]]:
         """Goal markers drawn into rendered frames: (position [m], rgba) pairs (none by default)."""

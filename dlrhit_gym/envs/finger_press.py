@@ -40,9 +40,9 @@ class FingerPressEnv(DLRHitEnv):
                               since reset, capped at ``force_limit``)
     privileged extras         true fingertip position and force (3 + 3), ``surface_point`` (3, m),
                               ``normal_force`` (1, N, true)
-    reward                    −|F_n − F*| − 100 · gap − max(0, F_peak − 8 N) per step, gap = distance
+    reward                    −‖F_n − F*‖ − 100 · gap − max(0, F_peak − 8 N) per step, gap = distance
                               fingertip–wall [m] while not touching, F_peak the step's largest F_n
-    success (``is_success``)  |F_n − F*| < 0.25 N at every sample of the last 0.5 s and F_n never above 8 N
+    success (``is_success``)  ‖F_n − F*‖ < 0.25 N at every sample of the last 0.5 s and F_n never above 8 N
                               since reset (evaluated every step; read it at the episode's end)
     episode                   3 s = 75 steps at 25 Hz; never terminates early
     info metrics              ``normal_force`` (N), ``force_error`` (N), ``peak_force`` (N, episode max),
@@ -73,7 +73,7 @@ class FingerPressEnv(DLRHitEnv):
     tally_components = ("hold_estimate", "peak_force_estimate")
     parameters = {
         "force_range": "target normal force F* drawn from [N]",
-        "force_tolerance": "the band |F_n − F*| of success [N]",
+        "force_tolerance": "the band ‖F_n − F*‖ of success [N]",
         "hold_seconds": "time in the band that success needs [s]",
         "force_limit": "largest normal force allowed [N]",
         "wall_distance": "nominal pad–wall distance at reset [m] (Fig. 3)",

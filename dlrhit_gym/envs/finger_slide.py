@@ -35,7 +35,7 @@ class FingerSlideEnv(DLRHitEnv):
                               ``wiped_distance_estimate`` (1, m) and ``band_fraction_estimate`` (1)
     privileged extras         true fingertip position and force (3 + 3), ``surface_point`` (3),
                               ``normal_force`` (1, N, true)
-    reward                    −100 · max(d_goal, d_unwiped) − 2 · mean |F_n − F*| + 10 · success per step:
+    reward                    −100 · max(d_goal, d_unwiped) − 2 · mean ‖F_n − F*‖ + 10 · success per step:
                               d_goal the in-plane distance of the TRUE fingertip to the goal [m],
                               d_unwiped = max(0, 0.8 L − wiped distance) the part of the required stroke
                               not yet wiped in the force band (reaching the goal pays only once it was
@@ -43,7 +43,7 @@ class FingerSlideEnv(DLRHitEnv):
                               F_n), success = 1 while the success test passes (``success_reward``): the
                               dense terms alone rank a faster stroke that misses the test above the
                               scripted wipe that passes it
-    success (``is_success``)  d_goal < 5 mm and |F_n − F*| < 0.3 N now, and since the first in-band sample
+    success (``is_success``)  d_goal < 5 mm and ‖F_n − F*‖ < 0.3 N now, and since the first in-band sample
                               ≥ 90 % of the 250 Hz force samples within ±0.3 N, and ≥ 80 % of L travelled
                               (in-plane) between in-band samples — i.e. the stroke was wiped, not flown
     Markov                    reward and success depend on the fingertip (``tip_position``), the force

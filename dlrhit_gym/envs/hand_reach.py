@@ -31,8 +31,8 @@ class HandReachEnv(DLRHitEnv):
                               :mod:`dlrhit_gym.envs.base` (+ true tips and forces with ``privileged``);
                               ``achieved_goal`` (15, m): the fingertips x(q̄(θ)) from the encoders, fingers
                               in model order; ``desired_goal`` (15, m)
-    reward (``compute_reward``)  sparse: −1 if ‖achieved − desired‖ > 0.01 m else 0 (float32, as
-                              Gymnasium-Robotics); dense: −‖achieved − desired‖ [m]; vectorised over a batch
+    reward                    ``compute_reward``, vectorised over a batch: sparse −1 if ‖achieved − desired‖
+                              > 0.01 m else 0 (float32, as Gymnasium-Robotics); dense −‖achieved − desired‖ [m]
     success (``is_success``)  ‖x_tip − desired‖ < 0.01 m over the 15-D vector of TRUE fingertips
     episode                   2 s = 50 steps at 25 Hz (as HandReach); never terminates early
     info metrics              ``distance`` (true, m), ``sensed_distance`` (from achieved_goal, m)

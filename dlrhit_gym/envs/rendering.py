@@ -1,6 +1,18 @@
 """Rendering of an env's scene: offscreen frames (``render_mode="rgb_array"``, headless with
 ``MUJOCO_GL=egl``) or MuJoCo's passive viewer (``"human"``; without a display it warns once and renders
-nothing, as Gymnasium's headless checks expect), with the task's goal markers."""
+nothing, as Gymnasium's headless checks expect), with the task's goal markers and, with ``show_command``,
+the impedance command and the contact forces (:func:`command_overlay`):
+
+=======================  =========================================================================
+x_d                      translucent orange sphere at the virtual equilibrium the policy sets, joined
+                         to the fingertip by a thin line (the virtual spring)
+stiffness K_x            translucent blue ellipsoid around x_d, semi-axes K_x / ``STIFFNESS_SCALE``
+                         (500 N/m → 1 cm), along the world axes of the diagonal K_x
+true contact force       wide translucent green arrow from the fingertip's centre, ``FORCE_SCALE`` long
+                         per newton (1.5 cm/N)
+sensed contact force     thin red arrow beside it: the estimate from the joint torque sensors
+=======================  =========================================================================
+"""
 
 from __future__ import annotations
 
@@ -8,10 +20,46 @@ import importlib
 import os
 import sys
 import warnings
+from dataclasses import dataclass
 
 import gymnasium as gym
 import mujoco
 import numpy as np
+
+STIFFNESS_SCALE = 5e4  # N/m per metre of the stiffness ellipsoid's semi-axis
+FORCE_SCALE = 0.015  # m of arrow per newton
+MIN_ARROW = 0.05  # N: shorter force arrows are not drawn
+X_D_RGBA, SPRING_RGBA, STIFFNESS_RGBA = (1.0, 0.55, 0.1, 0.55), (1.0, 0.55, 0.1, 0.9), (0.2, 0.45, 1.0, 0.22)
+TRUE_FORCE_RGBA, SENSED_FORCE_RGBA = (0.1, 0.85, 0.2, 0.6), (0.9, 0.15, 0.1, 1.0)
+
+
+@dataclass(frozen=True)
+class Shape:
+    """A visual-only geom of a frame: a sphere or ellipsoid (``kind``) at ``pos`` with semi-axes ``size``, or a
+    line or arrow from ``pos`` to ``to`` of width ``size``."""
+
+    kind: int  # mujoco.mjtGeom
+    pos: np.ndarray
+    rgba: tuple[float, float, float, float]
+    size: float | np.ndarray = 0.004
+    to: np.ndarray | None = None
+
+
+def command_overlay(tips, x_d, stiffness, true_force, sensed_force) -> list[Shape]:
+    """The shapes that show each finger's command and contact force (the module's table); every argument (n,3)
+    in the world frame, ``x_d`` and ``stiffness`` None where the control has no impedance command."""
+    g = mujoco.mjtGeom
+    shapes = []
+    for f, tip in enumerate(np.asarray(tips, float)):
+        if x_d is not None:
+            shapes.append(Shape(g.mjGEOM_SPHERE, x_d[f], X_D_RGBA, 0.0035))
+            shapes.append(Shape(g.mjGEOM_LINE, tip, SPRING_RGBA, 2.0, x_d[f]))
+            shapes.append(Shape(g.mjGEOM_ELLIPSOID, x_d[f], STIFFNESS_RGBA, np.asarray(stiffness[f]) / STIFFNESS_SCALE))
+        arrows = ((true_force[f], TRUE_FORCE_RGBA, 0.004), (sensed_force[f], SENSED_FORCE_RGBA, 0.0015))
+        for force, rgba, width in arrows:
+            if np.linalg.norm(force) > MIN_ARROW:
+                shapes.append(Shape(g.mjGEOM_ARROW, tip, rgba, width, tip + FORCE_SCALE * np.asarray(force)))
+    return shapes
 
 
 class SceneRenderer:
@@ -47,9 +95,9 @@ class SceneRenderer:
         c.distance, c.azimuth, c.elevation = cfg["distance"], cfg["azimuth"], cfg["elevation"]
         return c
 
-    def render(self, markers) -> np.ndarray | None:
+    def render(self, markers, shapes: list[Shape] = ()) -> np.ndarray | None:
         """An RGB frame (``"rgb_array"``) or None after updating the viewer (``"human"``); ``markers``:
-        (position [m], rgba) pairs drawn as small spheres."""
+        (position [m], rgba) pairs drawn as small spheres; ``shapes`` drawn as they say."""
         if self.mode == "rgb_array":
             if self._renderer is None:
                 vis = self.model.vis.global_
@@ -57,7 +105,7 @@ class SceneRenderer:
                 self._renderer = mujoco.Renderer(self.model, self.height, self.width)
                 self._render_camera = self.camera()
             self._renderer.update_scene(self.data, camera=self._render_camera)
-            _add_markers(self._renderer.scene, markers)
+            _add_markers(self._renderer.scene, markers, shapes)
             return self._renderer.render()
         if self._viewer is None:
             if self._no_viewer:
@@ -85,7 +133,7 @@ class SceneRenderer:
                     )
         with self._viewer.lock():
             self._viewer.user_scn.ngeom = 0
-            _add_markers(self._viewer.user_scn, markers)
+            _add_markers(self._viewer.user_scn, markers, shapes)
         self._viewer.sync()
         return None
 
@@ -98,19 +146,19 @@ class SceneRenderer:
             self._viewer = None
 
 
-def _add_markers(scene: mujoco.MjvScene, markers, radius: float = 0.004) -> None:
-    """Small spheres (visual only) at ``markers``' positions."""
-    for pos, rgba in markers:
+def _add_markers(scene: mujoco.MjvScene, markers, shapes=(), radius: float = 0.004) -> None:
+    """Small spheres (visual only) at ``markers``' positions, then ``shapes``."""
+    for shape in [Shape(mujoco.mjtGeom.mjGEOM_SPHERE, pos, rgba, radius) for pos, rgba in markers] + list(shapes):
         if scene.ngeom >= scene.maxgeom:
             return
+        geom = scene.geoms[scene.ngeom]
+        size = np.broadcast_to(np.asarray(shape.size, float), (3,))
         mujoco.mjv_initGeom(
-            scene.geoms[scene.ngeom],
-            mujoco.mjtGeom.mjGEOM_SPHERE,
-            np.full(3, radius),
-            np.asarray(pos, float),
-            np.eye(3).ravel(),
-            np.asarray(rgba, np.float32),
+            geom, shape.kind, size, np.asarray(shape.pos, float), np.eye(3).ravel(), np.asarray(shape.rgba, np.float32)
         )
+        if shape.to is not None:
+            width = float(np.ravel(shape.size)[0])
+            mujoco.mjv_connector(geom, shape.kind, width, np.asarray(shape.pos, float), np.asarray(shape.to, float))
         scene.ngeom += 1
 
 

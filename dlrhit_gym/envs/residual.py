@@ -16,6 +16,7 @@ observation               the env's, then ``base_action`` (the scripted action o
 ========================  =============================================================================
 
     env = ResidualAction(gym.make("DLRHit/FingerSlide-v0", level=2), scale=0.3, max_offset=0.02)
+    env = ResidualAction(gym.make("DLRHit/FingerPress-v0", level=2), base_settings={"gain": 0.1})
 """
 
 from __future__ import annotations
@@ -27,7 +28,7 @@ import numpy as np
 
 from .scripted import scripted_policy
 
-RESIDUAL_FILE = "residual.json"  # beside a model trained on residual actions: {"scale": ..., "max_offset": ...}
+RESIDUAL_FILE = "residual.json"  # beside a model trained on residual actions: {"scale", "max_offset", "base_settings"}
 
 
 def _in_range(name: str, value, high: float, what: str) -> float:
@@ -60,12 +61,16 @@ class Residual:
     components of ``a`` move an offset instead, ``o ← clip(o + scale · a · max_target_step, ±max_offset)``,
     and x_d goes to the base's x_d plus ``o`` (as far as one step allows): the policy can lag or lead the base
     by up to ``max_offset`` (a slower stroke, a firmer squeeze), and holding ``a = 0`` keeps the offset.  The
-    stiffness and damping components add as without it."""
+    stiffness and damping components add as without it.  ``base_settings`` (name → number) set the scripted
+    controller's own parameters (:meth:`~dlrhit_gym.envs.scripted.ScriptedPolicy.configure`), e.g. the gentler
+    force integrator ``{"gain": 0.1}`` that ``benchmarks/levels.py`` found on validation episodes."""
 
-    def __init__(self, env: gym.Env, scale: float = 0.3, max_offset: float | None = None):
+    def __init__(
+        self, env: gym.Env, scale: float = 0.3, max_offset: float | None = None, base_settings: dict | None = None
+    ):
         self.env = env.unwrapped
         self.scale, self.max_offset = check_scale(scale), check_offset(max_offset)
-        self.base = scripted_policy(env)
+        self.base = scripted_policy(env).configure(base_settings)
         self.size = env.action_space.shape[0]
         self.extra = self.size + (3 * self.env.n if self.max_offset else 0)  # observed: base action (+ offset)
         self.reset()
@@ -106,11 +111,13 @@ class ResidualAction(gym.Wrapper):
     is the env's, then ``base_action`` (the scripted action) and with ``max_offset`` ``residual_offset``
     (the integrated x_d offset over ``max_offset``, per finger)."""
 
-    def __init__(self, env: gym.Env, scale: float = 0.3, max_offset: float | None = None):
+    def __init__(
+        self, env: gym.Env, scale: float = 0.3, max_offset: float | None = None, base_settings: dict | None = None
+    ):
         super().__init__(env)
         if not isinstance(env.observation_space, gym.spaces.Box):
             raise ValueError(f"residual actions need a Box observation, got {env.observation_space}")
-        self.residual = Residual(env, scale, max_offset)
+        self.residual = Residual(env, scale, max_offset, base_settings)
         inner, extra = env.observation_space, self.residual.extra
         self.observation_space = gym.spaces.Box(
             np.concatenate([inner.low, -np.ones(extra)]),

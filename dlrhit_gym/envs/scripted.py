@@ -43,6 +43,27 @@ class ScriptedPolicy:
     def reset(self) -> None:
         """Call at every env reset."""
 
+    @classmethod
+    def parameters(cls) -> dict[str, float]:
+        """The numeric settings of this controller (class attributes such as ``stiffness``, ``gain``), by name."""
+        names = {n for c in cls.__mro__ for n, v in vars(c).items() if type(v) in (int, float) and n[0] != "_"}
+        return {n: float(getattr(cls, n)) for n in sorted(names)}
+
+    def configure(self, settings: dict | None) -> ScriptedPolicy:
+        """Set the numeric settings ``settings`` (name → number, see :meth:`parameters`) on this controller;
+        ValueError naming a setting it lacks, or a value that is not a finite number.  Returns ``self``."""
+        accepted = self.parameters()
+        for name, value in (settings or {}).items():
+            if name not in accepted:
+                raise ValueError(f"{type(self).__name__} has no setting {name!r}; it has {sorted(accepted)}")
+            kind = type(getattr(type(self), name))  # int settings (step counts) take whole numbers only
+            if isinstance(value, bool) or not isinstance(value, int | float) or not np.isfinite(value):
+                raise ValueError(f"{type(self).__name__} setting {name} must be a finite number, got {value!r}")
+            if kind is int and value != int(value):
+                raise ValueError(f"{type(self).__name__} setting {name} must be a whole number, got {value!r}")
+            setattr(self, name, kind(value))
+        return self
+
     def get(self, obs, name: str) -> np.ndarray:
         return np.asarray(obs[self.layout[name]], float)
 
