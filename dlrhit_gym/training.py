@@ -274,10 +274,8 @@ def _zero_mean_action(model, initial_std: float | None = None) -> None:
         model.actor.mu.weight.zero_()
         model.actor.mu.bias.zero_()
         if initial_std is not None:
-            from .demos import non_negative
-
-            if not non_negative("[residual] initial_std", initial_std) > 0:
-                raise ValueError(f"[residual] initial_std must be > 0, got {initial_std!r}")
+            if not (isinstance(initial_std, int | float) and math.isfinite(initial_std) and initial_std > 0):
+                raise ValueError(f"[residual] initial_std must be a finite number > 0, got {initial_std!r}")
             model.actor.log_std.weight.zero_()
             model.actor.log_std.bias.fill_(math.log(initial_std))
 

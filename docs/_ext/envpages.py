@@ -22,12 +22,8 @@ def _jsonl(path: Path) -> list[dict]:
 
 
 def _level_agent(task: str, level: int) -> str:
-    """The test success of the agent shipped for ``level`` of ``task`` (level 0: the task's own), or a dash."""
-    folder = ROOT / "agents" / task / (f"level-{level}" if level else "")
-    path = folder / "evaluation.json"
-    if level == 0:
-        rows = [r for r in _jsonl(ROOT / "benchmarks/results/robustness-test/results.jsonl") if r.get("task") == task]
-        return next((f"{r['success_rate']:.0%}" for r in rows if r["actor"] == "baseline"), "—")
+    """The test success of the agent shipped for ``level`` (> 0) of ``task``, or a dash."""
+    path = ROOT / "agents" / task / f"level-{level}" / "evaluation.json"
     return f"{json.loads(path.read_text())['success_rate']:.0%}" if path.is_file() else "—"
 
 
@@ -38,8 +34,8 @@ def _results(task: str) -> list[str]:
     levels = [r for r in _jsonl(ROOT / "benchmarks/results/levels/results.jsonl") if r.get("task") == task]
     if test or levels:
         lines += ["## Results", "", "Success over the test episodes 50 000–50 099, which chose nothing.", ""]
+    rate = {r["actor"]: r["success_rate"] for r in test}
     if test:
-        rate = {r["actor"]: r["success_rate"] for r in test}
         lines += ["| level | scripted controller | shipped agent (`--baseline`) |", "|---|---|---|"]
         lines += [f"| 0 | {rate.get('scripted', float('nan')):.0%} | {rate.get('baseline', float('nan')):.0%} |", ""]
     if levels:
@@ -49,7 +45,7 @@ def _results(task: str) -> list[str]:
         ]
         for r in levels:
             settings = ", ".join(f"{k}={v:g}" for k, v in r["settings"].items())
-            agent = _level_agent(task, r["level"])
+            agent = _level_agent(task, r["level"]) if r["level"] else f"{rate.get('baseline', float('nan')):.0%}"
             lines.append(f"| {r['level']} | {r['scripted']:.0%} | {r['tuned']:.0%} ({settings}) | {agent} |")
         lines.append("")
     curve = ROOT / "agents" / task / "learning_curve.png"
