@@ -1,12 +1,12 @@
 """Scripted success per level of the contact tasks, and a strategy the scripted controller lacks at each level.
 
-For FingerPress, FingerSlide and HandGrasp, at every level (``gym.make(id, level=L)``):
+For FingerPress, FingerSlide, HandGrasp and HandTurn, at every level (``gym.make(id, level=L)``):
 
 - ``scripted``: the unchanged scripted controller (``dlrhit_gym.envs.scripted``), in the task's shipped
   ``[env]`` configuration;
 - ``tuned``: the same controller with its own parameters searched over :data:`GRID` (a gentler force ramp,
-  a slower and more damped stroke, a stronger grip).  Each grid point plays ``--search-episodes`` episodes
-  of the validation range; the best one plays the test episodes.
+  a slower and more damped stroke, a stronger grip, a stiffer and firmer drag).  Each grid point plays
+  ``--search-episodes`` episodes of the validation range; the best one plays the test episodes.
 
 Both report on the test range (``dlrhit_gym.tasks.TEST_SEEDS``), which chose nothing.  Resumable: each
 finished row is appended to ``results.jsonl``; ``table.md`` and ``levels.png`` are rewritten after every row.
@@ -36,6 +36,7 @@ GRID = {
     "FingerPress": {"touch_depth": (1.0, 0.6, 0.3), "gain": (0.5, 0.2, 0.1)},
     "FingerSlide": {"speed": (0.0008, 0.0005, 0.0004), "damping_ratio": (1.2, 1.5), "stiffness": (300.0, 600.0)},
     "HandGrasp": {"grip": (2.0, 3.5, 5.0), "stiffness": (400.0, 800.0)},
+    "HandTurn": {"stiffness": (400.0, 800.0), "grip": (1.5, 3.0), "lead": (0.005, 0.006)},
 }
 
 
@@ -101,7 +102,7 @@ def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--episodes", type=int, default=100, help="test episodes per cell")
     ap.add_argument("--search-episodes", type=int, default=20, help="validation episodes per grid point")
-    ap.add_argument("--task", action="append", choices=tuple(GRID), help="repeatable; default: all three")
+    ap.add_argument("--task", action="append", choices=tuple(GRID), help="repeatable; default: all")
     ap.add_argument("--out", type=Path, default=Path("benchmarks/results/levels"))
     args = ap.parse_args(argv)
     args.out.mkdir(parents=True, exist_ok=True)

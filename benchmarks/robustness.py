@@ -1,5 +1,6 @@
 """Success of each shipped policy and each scripted controller at the default settings and under
-``randomize=True`` (100 episodes each, the same seeds): ``dlrhit-gym evaluate`` per row.
+``randomize=True`` (100 episodes each, the same seeds): ``dlrhit-gym evaluate`` per row (a task without a
+shipped policy at level 0 gets its scripted rows only).
 
 Resumable: each finished row is appended to ``results.jsonl`` (the JSON that ``dlrhit-gym evaluate ... --json``
 prints, with its command), and a rerun skips rows already there.  ``table.md`` is rewritten after every row.
@@ -15,7 +16,7 @@ import json
 from pathlib import Path
 
 from dlrhit_gym.evaluation import evaluate
-from dlrhit_gym.tasks import TASKS
+from dlrhit_gym.tasks import TASKS, shipped_levels
 
 SETTINGS = {"default": {}, "randomize=True": {"randomize": True}}
 ACTORS = ("scripted", "baseline")
@@ -54,7 +55,7 @@ def main(argv: list[str] | None = None) -> None:
     for task in TASKS:
         for setting, kwargs in settings.items():
             for actor in ACTORS:
-                if (task, actor, setting) in done:
+                if (task, actor, setting) in done or (actor == "baseline" and 0 not in shipped_levels(task)):
                     continue
                 res = evaluate(task, episodes=args.episodes, seed=args.seed, env_kwargs=kwargs, **{actor: True})
                 row = {**res, "setting": setting}

@@ -27,7 +27,7 @@ from . import _kernel, kernel_args, stability
 from .force_estimate import force_estimates, sampled_force_estimates
 from .friction import FrictionParams, load_friction_params
 from .kinematics import L_INV, FingerChains, joint_compliance
-from .mjcf import MOTORS, SCENES, TIMESTEP
+from .mjcf import MOTORS, SCENES, SURFACE_SCENES, TIMESTEP
 from .model import HandIndex, load_model, validate_fingers
 from .observer import ekf_initial_state
 from .params import COUPLING, DISTAL_MAP, FINGERS, HandParams
@@ -64,7 +64,7 @@ class Hand:
 
     Parameters
     ----------
-    scene : "free" | "wall" | "table"
+    scene : "free" | "wall" | "table" | "roller"
     fingers : subset of ("thumb", "index", "middle", "ring", "little"); only these are simulated.
     seed : seeds sensor noise (``reset(seed=...)`` re-seeds).
     friction_compensation : add the observer's friction estimate to the motor torque.
@@ -143,7 +143,7 @@ class Hand:
         self.friction_params = tuple(friction_params)
         self._b_motor = np.array([fp.inertia for fp in friction_params], float)
         self._fric_fixed = np.array([[fp.viscous, fp.coulomb] for fp in friction_params], float)
-        self._surface_mocap = self.model.body("surface").mocapid[0] if scene != "free" else -1
+        self._surface_mocap = self.model.body("surface").mocapid[0] if scene in SURFACE_SCENES else -1
         self._noise = TorqueNoise(np.random.default_rng(seed), 3 * len(self.fingers))
         self._seed = seed
         self._records: list[RunRecord] | None = None
@@ -227,7 +227,7 @@ class Hand:
         self._plant, self._state = kernel_args.plant(self), kernel_args.state(self)
         self._chains = self.chains.compiled()
         self._constants = None  # built at the next run from the params then (a new params object rebuilds it)
-        if self.scene != "free":
+        if self.scene in SURFACE_SCENES:
             self._place_default_surface()
 
     def _place_default_surface(self) -> None:

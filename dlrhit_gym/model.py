@@ -64,8 +64,8 @@ def load_model(scene: str, fingers: tuple[str, ...], params: HandParams) -> mujo
     return model
 
 
-OBJECT_GEOMS: tuple[str, ...] = ("object_sphere", "object_cylinder", "object_box")
-"""The free objects of the table scene."""
+OBJECT_GEOMS: tuple[str, ...] = ("object_sphere", "object_cylinder", "object_box", "roller")
+"""The objects the hand handles: the free objects of the table scene, the roller of the roller scene."""
 
 
 def contact_kinds(model: mujoco.MjModel, scene: str) -> dict[str, np.ndarray]:
@@ -94,6 +94,17 @@ def apply_contacts(model: mujoco.MjModel, params: HandParams, scene: str) -> Non
         model.geom_solref[geoms] = c.solref
         model.geom_solimp[geoms] = c.solimp
         model.geom_friction[geoms] = c.friction
+
+
+def set_mass(model: mujoco.MjModel, body: int, mass: float, inertia, scratch: mujoco.MjData) -> None:
+    """Give ``body`` a new ``mass`` [kg] and principal ``inertia`` (3,) [kg·m²] in a compiled model, and update
+    what MuJoCo derives from them (``mj_setConst``, computed on ``scratch``, a spare MjData of the model).
+    Writing ``body_mass`` alone changes the body's weight but not its inertia in the equations of motion:
+    a body on one joint of its own ("simple", ``body_simple``) keeps the mass matrix ``dof_M0`` it was
+    compiled with."""
+    model.body_mass[body] = mass
+    model.body_inertia[body] = inertia
+    mujoco.mj_setConst(model, scratch)
 
 
 def apply_drive(model: mujoco.MjModel, fingers: tuple[str, ...], params: HandParams) -> None:

@@ -250,6 +250,22 @@ CONTACT_PRIORITY = {"finger": 0, "wall": 1, "table": 1, "object": 2}
 
 
 @dataclass(frozen=True)
+class RollerParams:
+    """The roller of the "roller" scene (``DLRHit/HandTurn-v0``) at its defaults [E] (a test fixture chosen
+    here, no published rig): a solid cylinder on a hinge along world y under the index, middle and ring
+    fingertips, with Coulomb and viscous friction on the hinge.  The task re-sizes it and re-draws its
+    friction at every reset."""
+
+    radius: float = 0.025  # m
+    half_length: float = 0.05  # m along the axis (world y): spans the index, middle and ring fingertips
+    centre: tuple[float, float, float] = (0.15, 0.01, 0.095)  # m, world: its top 12 cm up, under the curled tips
+    mass: float = 0.1  # kg (inertia about the axis m r² / 2)
+    armature: float = 0.0  # kg·m² added on the hinge
+    viscous: float = 1e-4  # N·m·s/rad on the hinge
+    coulomb: float = 2e-3  # N·m on the hinge (0.08 N at the rim of 25 mm)
+
+
+@dataclass(frozen=True)
 class HandParams:
     """All parameters of one simulated hand; override with ``dataclasses.replace``."""
 
@@ -261,3 +277,4 @@ class HandParams:
     controller: ControllerParams = field(default_factory=ControllerParams)
     posture: ScenePosture = field(default_factory=ScenePosture)
     contact: ContactParams = field(default_factory=ContactParams)
+    roller: RollerParams = field(default_factory=RollerParams)

@@ -14,7 +14,7 @@ import tomllib
 from importlib import resources
 from pathlib import Path
 
-TASKS = ("FingerReach", "FingerPress", "FingerSlide", "HandReach", "HandGrasp")
+TASKS = ("FingerReach", "FingerPress", "FingerSlide", "HandReach", "HandGrasp", "HandTurn")
 ALGOS = ("sac", "ppo")
 NORMALIZATION_FILE = "vecnormalize.pkl"  # observation statistics saved beside model.zip when normalising
 

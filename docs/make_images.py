@@ -27,7 +27,7 @@ from dlrhit_gym.video import write_video
 OUT = Path(__file__).resolve().parent / "images"
 SEED = 0
 # the moment of each task's episode that shows most (environment steps after reset)
-STILL_STEP = {"FingerReach": 30, "FingerPress": 45, "FingerSlide": 60, "HandReach": 30, "HandGrasp": 70}
+STILL_STEP = {"FingerReach": 30, "FingerPress": 45, "FingerSlide": 60, "HandReach": 30, "HandGrasp": 70, "HandTurn": 50}
 SIZE = (480, 360)  # width, height of the frames
 THUMB = (240, 180)
 GIF_EVERY = 2  # of the 25 Hz steps: GIFs at 12.5 frames/s

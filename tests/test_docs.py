@@ -16,6 +16,8 @@ from urllib.parse import unquote, urlparse
 import numpy as np
 import pytest
 
+from dlrhit_gym.tasks import TASKS
+
 ROOT = Path(__file__).resolve().parents[1]
 DOCS = ROOT / "docs"
 PAGES = [ROOT / "README.md", ROOT / "agents" / "README.md", *sorted(DOCS.glob("*.md"))]
@@ -53,12 +55,12 @@ def test_the_readme_baseline_table_is_the_committed_results():
     }
     levels = {r["task"]: r for r in _jsonl(ROOT / "benchmarks/results/levels/results.jsonl") if r["level"] == 2}
     readme = (ROOT / "README.md").read_text()
-    for task in ("FingerReach", "FingerPress", "FingerSlide", "HandReach", "HandGrasp"):
-        row = re.search(rf"^\| {task} \| (\d+) % \| (\d+) % \| (\S+)(?: %)? \| (\S+)(?: %)? \|$", readme, re.M)
+    for task in TASKS:
+        row = re.search(rf"^\| {task} \| (\d+) % \| (\S+)(?: %)? \| (\S+)(?: %)? \| (\S+)(?: %)? \|$", readme, re.M)
         assert row, task
-        assert int(row[1]) == round(100 * test[(task, "scripted")]) and int(row[2]) == round(
-            100 * test[(task, "baseline")]
-        )
+        assert int(row[1]) == round(100 * test[(task, "scripted")])
+        shipped = test.get((task, "baseline"))
+        assert row[2] == ("—" if shipped is None else str(round(100 * shipped))), task
         if task in levels:
             assert int(row[3]) == round(100 * levels[task]["scripted"]) and int(row[4]) == round(
                 100 * levels[task]["tuned"]

@@ -67,6 +67,7 @@ def test_every_task_is_registered_with_its_episode_length():
         "DLRHit/HandReach-v0",
         "DLRHit/HandReachDense-v0",
         "DLRHit/HandGrasp-v0",
+        "DLRHit/HandTurn-v0",
     }
 
 

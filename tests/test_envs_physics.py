@@ -474,6 +474,28 @@ def test_grasp_support_drops_and_push_hits_on_schedule():
     assert info["object_drop"] > 0.05
 
 
+@pytest.mark.parametrize(("level", "seed"), [(0, 1), (0, 2), (2, 3)])
+def test_a_grasp_object_falls_freely_with_its_drawn_mass(level, seed):
+    """With the table moved away and the hand open, the object falls as z0 − g t²/2 and MuJoCo's mass matrix
+    holds its drawn mass: its weight and its inertia are the same mass (a stale inertia makes a heavier
+    object fall faster than g)."""
+    u = make("DLRHit/HandGrasp-v0", level=level).unwrapped
+    u.reset(seed=seed)
+    m, d = u.model, u.data
+    mass_matrix = np.zeros((m.nv, m.nv))
+    try:
+        mujoco.mj_fullM(m, d, mass_matrix)  # MuJoCo 4.2
+    except TypeError:
+        mujoco.mj_fullM(m, mass_matrix, d.qM)  # earlier: from the sparse qM
+    translation = [u._dadr + k for k in range(3)]
+    np.testing.assert_allclose(np.diag(mass_matrix)[translation], u.object_mass, rtol=1e-9)
+    u.hand.set_surface(u.hand.surface.point - [0.0, 0.0, 0.1], [0.0, 0.0, 1.0])
+    z0, t = d.qpos[u._qadr + 2], 0.1
+    u.hand.run(t)
+    gravity = -m.opt.gravity[2]
+    assert d.qpos[u._qadr + 2] == pytest.approx(z0 - gravity * t * t / 2, abs=0.01 * gravity * t * t / 2)
+
+
 def test_randomisation_changes_the_plant_not_the_controller():
     env = make("DLRHit/FingerPress-v0", randomize=True)
     u = env.unwrapped

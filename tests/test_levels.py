@@ -18,7 +18,7 @@ from dlrhit_gym.episodes import run_episode
 from dlrhit_gym.tasks import TEST_SEEDS, VALIDATION_SEEDS, env_id, task_env_kwargs
 
 LEVELS = Path(__file__).parents[1] / "benchmarks" / "results" / "levels" / "results.jsonl"
-CONTACT = ("FingerPress", "FingerSlide", "HandGrasp")
+CONTACT = ("FingerPress", "FingerSlide", "HandGrasp", "HandTurn")
 
 
 @pytest.mark.parametrize("task", CONTACT)

@@ -69,3 +69,16 @@
   gamma: 0.98
   gae_lambda: 0.95
   policy_kwargs: {net_arch: [128, 128]}
+
+"DLRHit/HandTurn-v0":
+  n_timesteps: 60000
+  policy: MlpPolicy
+  env_kwargs: {impedance_mode: variable_kp}
+  normalize: {norm_obs: true, norm_reward: false}
+  learning_rate: 0.0003
+  n_steps: 1000
+  batch_size: 125
+  n_epochs: 10
+  gamma: 0.98
+  gae_lambda: 0.95
+  policy_kwargs: {net_arch: [128, 128]}

@@ -81,3 +81,18 @@
   train_freq: 1
   gradient_steps: 1
   policy_kwargs: {net_arch: [128, 128]}
+
+"DLRHit/HandTurn-v0":
+  n_timesteps: 60000
+  policy: MlpPolicy
+  env_kwargs: {impedance_mode: variable_kp}
+  normalize: {norm_obs: true, norm_reward: false}
+  learning_rate: 0.001
+  buffer_size: 300000
+  learning_starts: 2000
+  batch_size: 128
+  gamma: 0.98
+  tau: 0.02
+  train_freq: 1
+  gradient_steps: 1
+  policy_kwargs: {net_arch: [128, 128]}

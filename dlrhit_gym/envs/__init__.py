@@ -15,6 +15,7 @@ id                              fingers  scene     task                         
 ``DLRHit/HandReach-v0``         all 5    free      15-D fingertip goal, sparse reward (HER)      50 (2 s)
 ``DLRHit/HandReachDense-v0``    all 5    free      the same with the dense reward −‖Δ‖           50 (2 s)
 ``DLRHit/HandGrasp-v0``         all 5    table     grasp, support drops, push; hold 1 s          90 (3.6 s)
+``DLRHit/HandTurn-v0``          3        roller    turn a roller 90–180° by finger gaiting       150 (6 s)
 ==============================  =======  ========  ============================================  =========
 
 The action/observation layout shared by all tasks is documented in :mod:`dlrhit_gym.envs.base`; each
@@ -39,6 +40,7 @@ _TASKS: dict[str, tuple[str, dict]] = {
     "DLRHit/HandReach-v0": ("dlrhit_gym.envs.hand_reach:HandReachEnv", {"reward_type": "sparse"}),
     "DLRHit/HandReachDense-v0": ("dlrhit_gym.envs.hand_reach:HandReachEnv", {"reward_type": "dense"}),
     "DLRHit/HandGrasp-v0": ("dlrhit_gym.envs.hand_grasp:HandGraspEnv", {}),
+    "DLRHit/HandTurn-v0": ("dlrhit_gym.envs.hand_turn:HandTurnEnv", {}),
 }
 
 

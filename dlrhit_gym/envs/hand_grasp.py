@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import mujoco
 import numpy as np
 
+from ..model import set_mass
 from .base import DLRHitEnv
 from .controls import POSITION_BOUND
 from .finger_slide import park_objects
@@ -112,6 +114,7 @@ class HandGraspEnv(DLRHitEnv):
         self._bodies = [m.body(f"object_{s}").id for s in OBJECTS]
         self._geoms = [m.geom(f"object_{s}").id for s in OBJECTS]
         self._surface = m.geom("surface").id
+        self._scratch = mujoco.MjData(m)  # for set_mass
         # which finger (0..4) each geom belongs to; 5 for the palm; −1 outside the hand
         self._geom_finger = np.full(m.ngeom, -1)
         for f, bodies in enumerate(self.hand.index.link_body):
@@ -151,8 +154,7 @@ class HandGraspEnv(DLRHitEnv):
         m.geom_size[g] = size
         m.geom_rbound[g] = rb
         m.geom_aabb[g] = np.concatenate([np.zeros(3), half])
-        m.body_mass[b] = mass
-        m.body_inertia[b] = mass * inertia
+        set_mass(m, b, mass, mass * inertia, self._scratch)
         yaw = rng.uniform(-np.pi / 12, np.pi / 12) if kind > 0 else 0.0
         for _ in range(50):
             centre = np.array([rng.uniform(0.160, 0.170), rng.uniform(0.008, 0.012), self.grasp_height + above_grip])

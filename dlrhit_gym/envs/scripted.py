@@ -291,6 +291,98 @@ class HandGraspPolicy(ScriptedPolicy):
         return self.action(obs, target)
 
 
+class HandTurnPolicy(ScriptedPolicy):
+    """Finger gaiting on the roller's rim, the fingers taking turns in ``drivers`` order.
+
+    A finger presses at ``front`` radians ahead of the roller's top (toward world +x), along the radius.  The
+    driver then drags the rim toward the palm: x_d leads its fingertip by ``lead`` along the rim and
+    lies ``grip``/K inside it (both from the fingertip's place now: the pad rolls on the rim, so a fixed
+    path would press ever harder), until the fingertip is ``back`` radians from the top or the roller's
+    encoder reads the target; the lead shrinks to ``min_lead`` over the last ``slow_angle``.  The driver then
+    holds still (x_d half the lead ahead: all of it would push on, none would let it spring back),
+    the next finger (waiting above the front) presses there — a finger resting on the rim while the roller
+    turns would brake it — and the driver lifts and returns over the top while the next one drags."""
+
+    stiffness = 400.0
+    grip = 1.5  # N pressed into the rim, along its radius
+    lead = 0.006  # m along the rim that x_d leads the dragging fingertip by (K · lead must beat the finger's
+    # own friction at rest: 2.6 mm, 1 N at 400 N/m, leaves it stuck)
+    front = 0.6  # rad ahead of the top where a stroke starts ...
+    back = -0.1  # ... and behind it where it ends
+    min_lead = 0.004  # m: the lead shrinks to this over the last ``slow_angle``
+    slow_angle = 0.35  # rad before the target the lead starts shrinking
+    stop_angle = 0.03  # rad before the target the drag stops
+    press_step = 0.0015  # m per step down onto the rim
+    return_step = 0.2  # rad per step over the top on the way back
+    contact_force = 0.3  # N sensed, ends the press
+    clearance = 0.01  # m above the rim while waiting and returning
+    drivers = ("index", "middle", "ring")
+
+    def reset(self):
+        self.phase = {f: "press" if k == 0 else "wait" for k, f in enumerate(self.drivers)}
+        self.active = 0
+        self.hold = {}  # x_d (polar: rim angle, distance from the axis) of a finger holding still
+        self.back_at = {}  # rim angle of a returning finger's x_d
+
+    def __call__(self, obs):
+        env = self.env
+        r = float(self.get(obs, "roller_radius")[0])
+        left = float(self.get(obs, "target_angle")[0] - self.get(obs, "roller_angle")[0])
+        centre = np.array(env.hand.params.roller.centre, float)
+        centre[2] = env.top_height - r
+        xd = self.finger(obs, "command")
+        tips = self.finger(obs, "tip_position")
+        force = self.finger(obs, "tip_force")
+        target = xd.copy()
+        driver, following = self.drivers[self.active], self.drivers[(self.active + 1) % len(self.drivers)]
+        depth = self.grip / self.stiffness
+
+        def polar(p):  # (rim angle from the top, + toward world +x; distance from the axis)
+            rel = p[[0, 2]] - centre[[0, 2]]
+            return float(np.arctan2(rel[0], rel[1])), float(np.linalg.norm(rel))
+
+        def at(alpha, radius, y):
+            return (centre[0] + radius * np.sin(alpha), y, centre[2] + radius * np.cos(alpha))
+
+        for f in self.drivers:
+            i = self.fingers.index(f)
+            phase, y = self.phase[f], tips[i, 1]
+            alpha, rho = polar(tips[i])
+            if phase == "wait":
+                target[i] = at(self.front, r + self.clearance, y)
+                ready = np.linalg.norm(tips[i] - target[i]) < 0.004
+                if f == following and self.phase[driver] == "hold" and ready:
+                    self.phase[f] = "press"
+            elif phase == "press":  # along the radius at the front
+                target[i] = at(self.front, min(polar(xd[i])[1], r + self.clearance) - self.press_step, y)
+                if np.linalg.norm(force[i]) > self.contact_force:
+                    self.hold[f] = (alpha, rho - depth)
+                    self.phase[f] = "drag" if f == driver else "hold"
+            elif phase == "drag":
+                lead = max(self.min_lead, self.lead * min(1.0, max(left, 0.0) / self.slow_angle)) / rho
+                target[i] = at(alpha - lead, rho - depth, y)
+                if alpha <= self.back or left <= self.stop_angle:  # half the lead: the finger stays (its friction)
+                    self.hold[f] = (alpha - lead / 2, rho - depth)  # and does not spring back with the roller
+                    self.phase[f] = "hold"
+            elif phase == "hold":
+                target[i] = at(*self.hold[f], y)
+            else:  # "return": out along the radius, then over the top to the front
+                if rho < r + 1.5 * self.clearance:
+                    target[i] = at(self.back_at[f], r + 2 * self.clearance, y)
+                else:
+                    self.back_at[f] = min(self.front, self.back_at[f] + self.return_step)
+                    target[i] = at(self.back_at[f], r + 2 * self.clearance, y)
+                    if self.back_at[f] >= self.front:
+                        self.phase[f] = "wait"
+        if self.phase[driver] == "hold" and self.phase[following] == "hold" and left > self.stop_angle:
+            self.phase[driver], self.phase[following] = "return", "drag"
+            self.back_at[driver] = self.hold[driver][0]
+            self.active = (self.active + 1) % len(self.drivers)
+        if env.target_mode == "absolute":  # x_d as far per step as "delta" moves it: a jump would strike the rim
+            target = xd + np.clip(target - xd, -env.max_target_step, env.max_target_step)
+        return self.action(obs, target)
+
+
 POLICIES: dict[str, type[ScriptedPolicy]] = {
     "DLRHit/FingerReach-v0": FingerReachPolicy,
     "DLRHit/FingerPress-v0": FingerPressPolicy,
@@ -298,6 +390,7 @@ POLICIES: dict[str, type[ScriptedPolicy]] = {
     "DLRHit/HandReach-v0": HandReachPolicy,
     "DLRHit/HandReachDense-v0": HandReachPolicy,
     "DLRHit/HandGrasp-v0": HandGraspPolicy,
+    "DLRHit/HandTurn-v0": HandTurnPolicy,
 }
 
 
