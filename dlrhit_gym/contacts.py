@@ -38,3 +38,24 @@ def contact_forces(model: mujoco.MjModel, data: mujoco.MjData, geoms) -> np.ndar
     on1 = g1[ok][None, :] == geoms[:, None]
     out += on2 @ fw - on1 @ fw
     return out
+
+
+def geom_owners(model: mujoco.MjModel, link_bodies, palm_body: int) -> np.ndarray:
+    """Which finger each geom of ``model`` belongs to: f for a geom on finger f's links (``link_bodies[f]``,
+    body ids), ``len(link_bodies)`` for the palm (``palm_body``), −1 outside the hand."""
+    owner = np.full(model.ngeom, -1)
+    for f, bodies in enumerate(link_bodies):
+        owner[np.isin(model.geom_bodyid, bodies)] = f
+    owner[model.geom_bodyid == palm_body] = len(link_bodies)
+    return owner
+
+
+def object_contacts(data: mujoco.MjData, geom: int, owner: np.ndarray, n_fingers: int) -> tuple[int, bool]:
+    """(how many of the ``n_fingers`` fingers touch ``geom`` with any link, whether it touches anything outside
+    the hand), with ``owner`` from :func:`geom_owners`."""
+    if data.ncon == 0:
+        return 0, False
+    g1, g2 = data.contact.geom1, data.contact.geom2
+    mine = (g1 == geom) | (g2 == geom)
+    others = owner[np.where(g1[mine] == geom, g2[mine], g1[mine])]
+    return int(np.unique(others[(others >= 0) & (others < n_fingers)]).size), bool(np.any(others < 0))

@@ -5,6 +5,7 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
+from ..contacts import geom_owners, object_contacts
 from ..model import set_mass
 from .base import DLRHitEnv
 from .controls import POSITION_BOUND
@@ -115,11 +116,7 @@ class HandGraspEnv(DLRHitEnv):
         self._geoms = [m.geom(f"object_{s}").id for s in OBJECTS]
         self._surface = m.geom("surface").id
         self._scratch = mujoco.MjData(m)  # for set_mass
-        # which finger (0..4) each geom belongs to; 5 for the palm; −1 outside the hand
-        self._geom_finger = np.full(m.ngeom, -1)
-        for f, bodies in enumerate(self.hand.index.link_body):
-            self._geom_finger[np.isin(m.geom_bodyid, bodies)] = f
-        self._geom_finger[m.geom_bodyid == m.body("palm").id] = self.n
+        self._geom_finger = geom_owners(m, self.hand.index.link_body, m.body("palm").id)
 
     # ------------------------------------------------------------------ episode
     def _reset_posture(self, rng):
@@ -205,18 +202,6 @@ class HandGraspEnv(DLRHitEnv):
         held = touching >= 2 and self.support_dropped
         self._sensed_held_steps = self._sensed_held_steps + 1 if held else 0
 
-    def _object_contacts(self) -> tuple[int, bool]:
-        """(fingers touching the object with any link, whether it touches anything outside the hand)."""
-        d = self.data
-        if d.ncon == 0:
-            return 0, False
-        g1, g2 = d.contact.geom1, d.contact.geom2
-        g = self.object_geom
-        mine = (g1 == g) | (g2 == g)
-        others = np.where(g1[mine] == g, g2[mine], g1[mine])
-        owner = self._geom_finger[others]
-        return int(np.unique(owner[(owner >= 0) & (owner < self.n)]).size), bool(np.any(owner < 0))
-
     # ------------------------------------------------------------------ observation and score
     def _task_observation(self):
         onehot = np.zeros(3)
@@ -242,7 +227,7 @@ class HandGraspEnv(DLRHitEnv):
     def _grasp(self) -> tuple[np.ndarray, int, float, bool]:
         """Object position, fingers touching it, how far it fell and whether it is held (no other contact)."""
         pos = self.data.qpos[self._qadr : self._qadr + 3]
-        n_fingers, other = self._object_contacts()
+        n_fingers, other = object_contacts(self.data, self.object_geom, self._geom_finger, self.n)
         fall = float(self.object_start[2] - pos[2])
         return pos, n_fingers, fall, n_fingers >= 2 and not other and fall <= self.max_fall
 

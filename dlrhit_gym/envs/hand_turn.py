@@ -5,6 +5,7 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
+from ..contacts import geom_owners, object_contacts
 from ..model import set_mass
 from .base import DLRHitEnv
 
@@ -103,9 +104,7 @@ class HandTurnEnv(DLRHitEnv):
         jnt = m.joint("roller").id
         self._qadr, self._dadr = m.jnt_qposadr[jnt], m.jnt_dofadr[jnt]
         self._scratch = mujoco.MjData(m)  # for set_mass
-        self._geom_finger = np.full(m.ngeom, -1)
-        for f, bodies in enumerate(self.hand.index.link_body):
-            self._geom_finger[np.isin(m.geom_bodyid, bodies)] = f
+        self._geom_finger = geom_owners(m, self.hand.index.link_body, m.body("palm").id)
 
     # ------------------------------------------------------------------ episode
     def _reset_posture(self, rng):
@@ -159,16 +158,6 @@ class HandTurnEnv(DLRHitEnv):
         sensed = abs(self._read_encoder() - self.target_angle) <= self.tolerance  # the tally the observation shows
         self._sensed_settled_steps = self._sensed_settled_steps + 1 if sensed else 0
 
-    def _fingers_touching(self) -> int:
-        d = self.data
-        if d.ncon == 0:
-            return 0
-        g1, g2 = d.contact.geom1, d.contact.geom2
-        mine = (g1 == self._geom) | (g2 == self._geom)
-        others = np.where(g1[mine] == self._geom, g2[mine], g1[mine])
-        owner = self._geom_finger[others]
-        return int(np.unique(owner[owner >= 0]).size)
-
     def _track(self):
         self._settled_steps = self._settled_steps + 1 if abs(self.angle - self.target_angle) <= self.tolerance else 0
 
@@ -214,7 +203,7 @@ class HandTurnEnv(DLRHitEnv):
             "angle_error": error,
             "settled_time": self._settled_steps / self.policy_hz,
             "peak_force": self._peak,
-            "fingers_touching": self._fingers_touching(),
+            "fingers_touching": object_contacts(self.data, self._geom, self._geom_finger, self.n)[0],
             "target_angle": self.target_angle,
         }
         return float(reward), False, info
