@@ -68,9 +68,10 @@ def _rows(path: Path) -> list[dict]:
 
 def table(rows: list[dict]) -> str:
     """Markdown: scripted and tuned success per task and level."""
-    lines = ["| task | level | scripted | tuned (its settings, validation success) |", "|---|---|---|---|"]
-    for r in rows:
-        tuned = f"{r['tuned']:.0%} ({', '.join(f'{k}={v:g}' for k, v in r['settings'].items())}; {r['validation']:.0%})"
+    lines = ["| task | level | scripted | tuned (its settings, validation success of episodes) |", "|---|---|---|---|"]
+    for r in sorted(rows, key=lambda r: (list(GRID).index(r["task"]), r["level"])):
+        found = ", ".join(f"{k}={v:g}" for k, v in r["settings"].items())
+        tuned = f"{r['tuned']:.0%} ({found}; {r['validation']:.0%} of {r.get('search_episodes', 20)})"
         lines.append(f"| {r['task']} | {r['level']} | {r['scripted']:.0%} | {tuned} |")
     first, last = TEST_SEEDS[0], TEST_SEEDS[rows[0]["episodes"] - 1] if rows else TEST_SEEDS[0]
     return "\n".join(lines) + f"\n\nTest episodes {first}–{last} per cell.\n"
@@ -82,10 +83,10 @@ def plot(rows: list[dict], path: Path) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    tasks = list(dict.fromkeys(r["task"] for r in rows))
+    tasks = [t for t in GRID if any(r["task"] == t for r in rows)]
     fig, axes = plt.subplots(1, len(tasks), figsize=(4 * len(tasks), 3.2), squeeze=False, sharey=True)
     for ax, task in zip(axes[0], tasks, strict=True):
-        mine = [r for r in rows if r["task"] == task]
+        mine = sorted((r for r in rows if r["task"] == task), key=lambda r: r["level"])
         levels = [r["level"] for r in mine]
         ax.plot(levels, [100 * r["scripted"] for r in mine], "o-", label="scripted")
         ax.plot(levels, [100 * r["tuned"] for r in mine], "s--", label="scripted, own parameters searched")
@@ -106,7 +107,10 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--out", type=Path, default=Path("benchmarks/results/levels"))
     args = ap.parse_args(argv)
     args.out.mkdir(parents=True, exist_ok=True)
-    (args.out / "command.txt").write_text(shlex.join(["python", "benchmarks/levels.py", *sys.argv[1:]]) + "\n")
+    commands = args.out / "command.txt"  # every call that added rows, in order
+    command = shlex.join(["python", "benchmarks/levels.py", *sys.argv[1:]])
+    old = commands.read_text().splitlines() if commands.exists() else []
+    commands.write_text("\n".join([*(c for c in old if c != command), command]) + "\n")
     results = args.out / "results.jsonl"
     rows = _rows(results)
     done = {(r["task"], r["level"]) for r in rows}
@@ -126,6 +130,7 @@ def main(argv: list[str] | None = None) -> None:
                 "tuned": float(np.mean(tuned)),
                 "settings": settings,
                 "validation": validation,
+                "search_episodes": args.search_episodes,
                 "scripted_successes": scripted,
                 "tuned_successes": tuned,
                 "env_kwargs": task_env_kwargs(task, {"level": level}),

@@ -90,4 +90,6 @@ def test_the_residual_recipe_is_the_one_shipped_for_the_task_and_level():
     saved = json.loads((RESULTS.parents[2] / "agents" / "FingerPress" / "level-2" / "residual.json").read_text())
     shipped = action_space.residual_recipe("FingerPress", 2)
     assert shipped == {"residual": saved["scale"], "residual_base": saved.get("base_settings")}
-    assert action_space.residual_recipe("FingerSlide", 0) == {"residual": 0.3, "residual_base": None}
+    top = json.loads((RESULTS.parents[2] / "agents" / "FingerSlide" / "level-2" / "residual.json").read_text())
+    # level 0 ships clones: the top level's scale on the unchanged scripted controller
+    assert action_space.residual_recipe("FingerSlide", 0) == {"residual": top["scale"], "residual_base": None}

@@ -96,13 +96,15 @@ def design(tasks, levels, spaces, recipes, seeds) -> list[Run]:
 
 def residual_recipe(task: str, level: int) -> dict:
     """The residual settings of the agent shipped for ``task`` at ``level`` (its ``residual.json``: scale and
-    the scripted controller's settings), else the default scale 0.3 on the unchanged scripted controller."""
+    the scripted controller's settings).  Level 0 ships clones: there the recipe is the top level's scale on
+    the unchanged scripted controller (the level table's search keeps it at level 0), else the default 0.3."""
     from dlrhit_gym.policies import residual_settings
     from dlrhit_gym.tasks import baseline_path
 
     shipped = residual_settings(baseline_path(task, level)) if level else None
-    shipped = shipped or {"scale": 0.3}
-    return {"residual": shipped["scale"], "residual_base": shipped.get("base_settings")}
+    top = residual_settings(baseline_path(task, max(LEVELS)))
+    scale = (shipped or top or {"scale": 0.3})["scale"]
+    return {"residual": scale, "residual_base": (shipped or {}).get("base_settings")}
 
 
 def trained(out: Path, steps: int) -> bool:
