@@ -203,7 +203,9 @@ def plot(rows: list[dict], out: Path) -> None:
     panels = sorted({(r["task"], r["level"]) for r in rows})
     if not panels:
         return
-    fig, axes = pyplot().subplots(1, len(panels), figsize=(4.6 * len(panels), 3.8), squeeze=False, sharey=True)
+    plt = pyplot()
+    fig, axes = plt.subplots(1, len(panels), figsize=(4.6 * len(panels) + 2, 3.8), squeeze=False, sharey=True)
+    colors = dict(zip(ACTION_SPACES, plt.rcParams["axes.prop_cycle"].by_key()["color"], strict=False))
     for ax, (task, level) in zip(axes[0], panels, strict=True):
         for (t, lv, space, recipe), rs in cells(rows).items():
             if (t, lv) != (task, level):
@@ -211,14 +213,17 @@ def plot(rows: list[dict], out: Path) -> None:
             n = min(len(r["curve_success"]) for r in rs)
             steps, y = np.array(rs[0]["curve_steps"][:n]), np.array([r["curve_success"][:n] for r in rs])
             style = "--" if recipe == "residual" else "-"
-            (line,) = ax.plot(steps, y.mean(axis=0), style, label=f"{space} ({recipe})")
-            ax.fill_between(steps, y.min(axis=0), y.max(axis=0), color=line.get_color(), alpha=0.12)
+            ax.plot(steps, y.mean(axis=0), style, color=colors[space], label=f"{space} ({recipe})")
+            ax.fill_between(steps, y.min(axis=0), y.max(axis=0), color=colors[space], alpha=0.12)
         ax.set_title(f"{task}, level {level}")
         ax.set_xlabel("environment steps")
         ax.set_ylim(-0.02, 1.02)
         ax.grid(alpha=0.3)
     axes[0, 0].set_ylabel("evaluation success (mean, band: seeds)")
-    axes[0, -1].legend(fontsize=7, loc="lower right")
+    labels = {}  # one legend for every panel: a colour per action space, dashed for the residual recipe
+    for ax in axes[0]:
+        labels.update(zip(*reversed(ax.get_legend_handles_labels()), strict=True))
+    axes[0, -1].legend(labels.values(), labels.keys(), fontsize=8, loc="center left", bbox_to_anchor=(1.02, 0.5))
     save(fig, out, "learning_curves.png")
 
 
