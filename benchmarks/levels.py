@@ -69,7 +69,7 @@ def _rows(path: Path) -> list[dict]:
 def table(rows: list[dict]) -> str:
     """Markdown: scripted and tuned success per task and level."""
     lines = ["| task | level | scripted | tuned (its settings, validation success of episodes) |", "|---|---|---|---|"]
-    for r in sorted(rows, key=lambda r: (list(GRID).index(r["task"]), r["level"])):
+    for r in rows:
         found = ", ".join(f"{k}={v:g}" for k, v in r["settings"].items())
         tuned = f"{r['tuned']:.0%} ({found}; {r['validation']:.0%} of {r.get('search_episodes', 20)})"
         lines.append(f"| {r['task']} | {r['level']} | {r['scripted']:.0%} | {tuned} |")
@@ -83,10 +83,10 @@ def plot(rows: list[dict], path: Path) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    tasks = [t for t in GRID if any(r["task"] == t for r in rows)]
+    tasks = list(dict.fromkeys(r["task"] for r in rows))
     fig, axes = plt.subplots(1, len(tasks), figsize=(4 * len(tasks), 3.2), squeeze=False, sharey=True)
     for ax, task in zip(axes[0], tasks, strict=True):
-        mine = sorted((r for r in rows if r["task"] == task), key=lambda r: r["level"])
+        mine = [r for r in rows if r["task"] == task]
         levels = [r["level"] for r in mine]
         ax.plot(levels, [100 * r["scripted"] for r in mine], "o-", label="scripted")
         ax.plot(levels, [100 * r["tuned"] for r in mine], "s--", label="scripted, own parameters searched")
@@ -142,6 +142,7 @@ def main(argv: list[str] | None = None) -> None:
             with results.open("a") as f:
                 f.write(json.dumps(row) + "\n")
             rows.append(row)
+            rows.sort(key=lambda r: (list(GRID).index(r["task"]), r["level"]))  # a task re-run lands in its place
             (args.out / "table.md").write_text(table(rows))
             plot(rows, args.out / "levels.png")
 
