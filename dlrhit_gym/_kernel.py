@@ -16,6 +16,7 @@ import mujoco
 import numpy as np
 from numba import njit, types
 
+from .force_estimate import force_estimates
 from .friction import friction_torque
 from .impedance import cartesian_inertia, double_diagonalization, impedance_torque, torque_loop
 from .kinematics import (
@@ -53,7 +54,9 @@ mj_step = types.ExternalFunction("mj_step", types.void(types.int64, types.int64)
 mj_forward = types.ExternalFunction("mj_forward", types.void(types.int64, types.int64))
 
 MODE_IMPEDANCE, MODE_JOINT_POSITION, MODE_MOTOR_TORQUE = 0, 1, 2
-STATUS_OK, STATUS_UNSTABLE = 0, 1
+STATUS_OK, STATUS_UNSTABLE, STATUS_MUJOCO_WARNING = 0, 1, 2
+BAD_WARNINGS = np.array([int(getattr(mujoco.mjtWarning, f"mjWARN_BAD{x}")) for x in ("QACC", "QVEL", "QPOS")])
+"""MuJoCo's warnings that it raises when it resets a diverged state (bad qacc, qvel, qpos)."""
 VELOCITY_LIMIT = 1e3  # rad/s or m/s: beyond this on any dof the simulation is declared unstable (a free
 # object falls at most g · 3.6 s ≈ 35 m/s in the longest episode; a hand joint never legitimately nears it)
 
@@ -84,6 +87,7 @@ class Plant(NamedTuple):
     torque_offset: np.ndarray  # (3n,) N·m, bias of each torque sensor
     ctrl_lo: np.ndarray  # (3n,)
     ctrl_hi: np.ndarray  # (3n,)
+    warning_number: np.ndarray  # (mjNWARNING,) int32, a view of MjData.warning.number: MuJoCo's warning counts
 
 
 class Constants(NamedTuple):
@@ -107,6 +111,8 @@ class Constants(NamedTuple):
     alpha: float  # first-order command filter gain per tick
     max_step: float  # m per tick, the rate limit on x_d
     damping_every: int  # ticks between two damping designs (M, Λ, double diagonalization); D_x held between
+    tip_length: float  # m, the fingertip capsule of the sensed force estimate (:mod:`~dlrhit_gym.force_estimate`)
+    tip_radius: float  # m
 
 
 class Command(NamedTuple):
@@ -147,6 +153,7 @@ class State(NamedTuple):
     command_queue: np.ndarray  # (latency, 3n) motor torques computed but not yet acting (a ring)
     queue_head: np.ndarray  # (1,) int64, the ring's oldest entry: the torque that acts this tick
     ramp_tick: np.ndarray  # (1,) int64, ticks of the current x_d ramp done
+    force_estimate: np.ndarray  # (n,3) N, the sensed fingertip force of the last readings (at the pad point)
 
 
 MOTOR_LOG = (
@@ -179,22 +186,25 @@ class Samples(NamedTuple):
     """TRUE fingertip contact forces and pad positions, sampled every ``every`` ticks (0: never) at the end of
     the tick: the net force of MuJoCo's contact sensor (the force that acted during the tick's last physics
     step, on the finger) and the pad site; the sample at the end of the run is the final state's (after the
-    closing ``mj_forward``).  Beside them the sensor side of the same tick: the readings the controller used
-    and its fingertip x(q̄(θ))."""
+    closing ``mj_forward``).  Beside them the sensor side of the same tick: the readings the controller used,
+    its fingertip x(q̄(θ)) and the fingertip force estimated from those readings
+    (:func:`~dlrhit_gym.force_estimate.force_estimates` at ``normals``)."""
 
     every: int
+    normals: np.ndarray  # (n,3) the surface normals of the force estimate (a zero row: at the pad point)
     force: np.ndarray  # (S, n, 3) [N], world frame
     tip: np.ndarray  # (S, n, 3) [m]
     tip_theta: np.ndarray  # (S, n, 3) [m] x(q̄(θ)) from the encoders
     encoder: np.ndarray  # (S, 3n) [rad]
     joint_torque: np.ndarray  # (S, 3n) [N·m] torque-sensor readings τ_s
+    force_estimate: np.ndarray  # (S, n, 3) [N] the fingertip force estimated from these readings
 
 
 @njit(cache=True, inline="always")
-def _sample(samples, k, plant, st):
+def _sample(samples, k, plant, st, ch, const):
     """Sample ``k`` of :class:`Samples`: each fingertip's contact sensor (the finger's force on its partners,
     negated: the force on the finger) and pad site, as the data hold them now, and the controller's
-    readings and x(q̄(θ)) of this tick."""
+    readings, x(q̄(θ)) and force estimate of this tick."""
     if k < samples.force.shape[0]:
         for f in range(plant.tip_site.shape[0]):
             adr, site = plant.tip_force_adr[f], plant.tip_site[f]
@@ -205,12 +215,24 @@ def _sample(samples, k, plant, st):
         for i in range(st.theta_prev.shape[0]):
             samples.encoder[k, i] = st.theta_prev[i]
             samples.joint_torque[k, i] = st.tau_s[i]
+        force_estimates(
+            st.theta_prev,
+            st.tau_s,
+            samples.normals,
+            const.tip_length,
+            const.tip_radius,
+            ch,
+            const.compliance,
+            const.L_inv,
+            samples.force_estimate[k],
+        )
 
 
 @njit(cache=True, nogil=True)  # releases the GIL: hands in threads step in parallel (envs.vector)
 def run_ticks(n_ticks, noise, plant, ch, const, cmd, st, log, samples):
     """Advance ``n_ticks`` control ticks of ``plant.n_sub`` physics steps each, then ``mj_forward`` the final
-    state; returns (status, ticks done).
+    state; returns (status, ticks done): STATUS_UNSTABLE at a runaway velocity, STATUS_MUJOCO_WARNING when MuJoCo
+    reset a diverged state during the run (one of :data:`BAD_WARNINGS`).
 
     ``noise`` (n_ticks, 3n): torque-sensor noise; ``plant`` :class:`Plant`, ``ch`` the controller's
     :class:`~dlrhit_gym.kinematics.ChainArrays`, ``const`` :class:`Constants`, ``cmd`` :class:`Command`,
@@ -316,6 +338,9 @@ def run_ticks(n_ticks, noise, plant, ch, const, cmd, st, log, samples):
     M3 = np.empty((3, 3))
     Lam = np.empty((3, 3))
     n_log = 0
+    warnings_before = 0
+    for w in BAD_WARNINGS:
+        warnings_before += plant.warning_number[w]
     for t in range(n_ticks):
         # --- sensors: encoders (quantized) and joint torque sensors (1 + e) K (θ − L q) + offset + noise
         for f in range(n):
@@ -466,7 +491,7 @@ def run_ticks(n_ticks, noise, plant, ch, const, cmd, st, log, samples):
         for _ in range(plant_n_sub):
             mj_step(plant_model_address, plant_data_address)
         if samples_every > 0 and (t + 1) % samples_every == 0 and t + 1 < n_ticks:  # the last: after mj_forward
-            _sample(samples, (t + 1) // samples_every - 1, plant, st)
+            _sample(samples, (t + 1) // samples_every - 1, plant, st, ch, const)
         # --- instability: a non-finite or runaway velocity on any dof (hand or free object) ends the run
         for k in range(plant_qvel.shape[0]):
             v = plant_qvel[k]
@@ -475,8 +500,23 @@ def run_ticks(n_ticks, noise, plant, ch, const, cmd, st, log, samples):
                 return STATUS_UNSTABLE, t + 1
     mj_forward(plant_model_address, plant_data_address)  # positions, sensors and contacts of the final state
     if samples_every > 0 and n_ticks % samples_every == 0:
-        _sample(samples, n_ticks // samples_every - 1, plant, st)
-    return STATUS_OK, n_ticks
+        _sample(samples, n_ticks // samples_every - 1, plant, st, ch, const)
+    if n_ticks > 0:  # the sensed force of the last readings, which an observation shows (Hand.estimated_tip_force)
+        force_estimates(
+            st_theta_prev,
+            st_tau_s,
+            np.zeros((n, 3)),
+            const.tip_length,
+            const.tip_radius,
+            ch,
+            const_compliance,
+            const_L_inv,
+            st.force_estimate,
+        )
+    warnings_after = 0
+    for w in BAD_WARNINGS:
+        warnings_after += plant.warning_number[w]
+    return (STATUS_OK if warnings_after == warnings_before else STATUS_MUJOCO_WARNING), n_ticks
 
 
 def entry_point(args: tuple, function=None):

@@ -38,7 +38,13 @@ OBSERVERS = ("ekf", "fd")
 MAX_SPRING_SHARE = 0.8  # stiffness compensation: the largest share of the fingertip compliance left to the springs
 PHYSICS_HZ = round(1.0 / TIMESTEP)
 _EYE3 = np.eye(3)
-_BAD_WARNINGS = [int(getattr(mujoco.mjtWarning, f"mjWARN_BAD{x}")) for x in ("QACC", "QVEL", "QPOS")]
+
+
+def all_finite(a: np.ndarray) -> bool:
+    """Whether every entry of ``a`` is finite: from its sum (one reduction: NaN and inf carry through it), the
+    entries only where the sum is not finite (a sum of large finite entries can overflow)."""
+    total = float(a.sum())
+    return total - total == 0.0 or bool(np.isfinite(a).all())
 
 
 def _as_float_array(value, name: str, shape: tuple[int, ...], broadcast: bool = False) -> np.ndarray:
@@ -54,7 +60,7 @@ def _as_float_array(value, name: str, shape: tuple[int, ...], broadcast: bool = 
             arr = np.broadcast_to(arr, shape).copy()
         except ValueError:
             raise ValueError(f"{name} must have shape {shape} (or broadcast to it), got {arr.shape}") from None
-    if not np.all(np.isfinite(arr)):
+    if not all_finite(arr):
         raise ValueError(f"{name} must be finite, got {arr}")
     return arr
 
@@ -143,6 +149,8 @@ class Hand:
         self.friction_params = tuple(friction_params)
         self._b_motor = np.array([fp.inertia for fp in friction_params], float)
         self._fric_fixed = np.array([[fp.viscous, fp.coulomb] for fp in friction_params], float)
+        self._sensordata = self.data.sensordata  # a view of MjData (its arrays never move)
+        self._tip_force_rows = self.index.tip_force_adr[:, None] + np.arange(3)
         self._surface_mocap = self.model.body("surface").mocapid[0] if scene in SURFACE_SCENES else -1
         self._noise = TorqueNoise(np.random.default_rng(seed), 3 * len(self.fingers))
         self._seed = seed
@@ -151,7 +159,8 @@ class Hand:
         self._run_ticks = self._force_estimates = self._sampled_force_estimates = None
         n_motors = 3 * len(self.fingers)
         self._no_log = _kernel.Log(0, np.zeros((0, n_motors, len(_kernel.MOTOR_LOG))), np.zeros((0, 1, 3, 3)))
-        self._no_samples = self._samples_buffer(0, 0)
+        self._no_samples = self._samples_buffer(0, 0, None)
+        self._no_contact = self._contact_samples(self._no_samples)  # what a run without samples returns
         self.surface: Surface | None = None
         self._torque_sensor_errors: tuple[np.ndarray, np.ndarray] | None = None
         self.reset(seed)
@@ -221,11 +230,11 @@ class Hand:
         self._torque_cmd = np.zeros((n, 3))
         self._ext_force = np.zeros((n, 3))
         self._ext_on = False
-        self._warnings = self._warning_count()
         self.unstable_reason: str | None = None
+        self._chains = self.chains.compiled()
+        self._tip_force_estimate = self._force_estimate(th, self._tau_s, None)  # the kernel's after each run
         # the kernel's named tuples: the plant's springs as they are at reset, the state arrays of this reset
         self._plant, self._state = kernel_args.plant(self), kernel_args.state(self)
-        self._chains = self.chains.compiled()
         self._constants = None  # built at the next run from the params then (a new params object rebuilds it)
         if self.scene in SURFACE_SCENES:
             self._place_default_surface()
@@ -401,22 +410,24 @@ class Hand:
         """
         return self._advance(duration, record, 0)[0]
 
-    def run_sampled(self, duration: float, n_samples: int) -> ContactSamples:
+    def run_sampled(self, duration: float, n_samples: int, normals=None) -> ContactSamples:
         """Advance ``duration`` like :meth:`run`, sampling the TRUE fingertip contact forces and pad positions
         at ``n_samples`` evenly spaced ticks, the last at the end.  The samples are taken inside the compiled
         loop (no return to Python between them) from MuJoCo's contact sensors: the force that acted during
         the tick's physics step; the last is the final state's (:meth:`tip_force`, :meth:`tip_position`).
-        ``n_samples`` must divide the number of ticks."""
+        Beside them, at the same ticks, the sensor readings and the force estimated from them
+        (:meth:`estimated_tip_force` with ``normals``).  ``n_samples`` must divide the number of ticks."""
         n_ticks = self._ticks(duration)
         if not isinstance(n_samples, (int, np.integer)) or n_samples < 1 or n_ticks % n_samples:
             raise ValueError(f"n_samples must be a positive divisor of the {n_ticks} ticks, got {n_samples!r}")
-        return self._advance(duration, False, n_ticks // n_samples)[1]
+        return self._advance(duration, False, n_ticks // n_samples, normals)[1]
 
-    def _samples_buffer(self, every: int, n_samples: int) -> _kernel.Samples:
+    def _samples_buffer(self, every: int, n_samples: int, normals) -> _kernel.Samples:
         n = self.n
-        return _kernel.Samples(
-            every, *(np.zeros((n_samples, n, 3)) for _ in range(3)), *(np.zeros((n_samples, 3 * n)) for _ in range(2))
-        )
+        nrm = np.zeros((n, 3)) if normals is None else _as_float_array(normals, "normals", (n, 3))
+        block = np.zeros((4, n_samples, n, 3))  # force, tip, tip_theta, force_estimate
+        sensed = np.zeros((2, n_samples, 3 * n))  # encoder, joint_torque
+        return _kernel.Samples(every, nrm, block[0], block[1], block[2], sensed[0], sensed[1], block[3])
 
     def _contact_samples(self, samples: _kernel.Samples) -> ContactSamples:
         S = samples.force.shape[0]
@@ -426,6 +437,7 @@ class Hand:
             samples.tip_theta,
             samples.encoder.reshape(S, self.n, 3),
             samples.joint_torque.reshape(S, self.n, 3),
+            samples.force_estimate,
         )
 
     def _ticks(self, duration) -> int:
@@ -448,7 +460,7 @@ class Hand:
         finally:
             self._records = None
 
-    def _advance(self, duration, record: bool, sample_every: int) -> tuple[Trace | None, ContactSamples]:
+    def _advance(self, duration, record: bool, sample_every: int, normals=None) -> tuple[Trace | None, ContactSamples]:
         if self.unstable_reason is not None:
             raise SimulationUnstable(f"simulation is unstable ({self.unstable_reason}); call reset()")
         start = None
@@ -459,7 +471,7 @@ class Hand:
         n_ticks = self._ticks(duration)
         samples = self._no_samples
         if sample_every > 0:
-            samples = self._samples_buffer(sample_every, n_ticks // sample_every)
+            samples = self._samples_buffer(sample_every, n_ticks // sample_every, normals)
         if n_ticks == 0:
             return None, self._contact_samples(samples)
         d, s = self.data, self.params.sensors
@@ -493,13 +505,13 @@ class Hand:
         if self._run_ticks is None:  # every argument keeps its type (C-contiguous float64/int64 arrays)
             self._run_ticks = _kernel.entry_point(args)
         status, done = self._run_ticks(*args)  # ends with mj_forward: the data describe the final state
-        if status != _kernel.STATUS_OK:
-            self.unstable_reason = f"a velocity above {_kernel.VELOCITY_LIMIT:g} rad/s (m/s) or not finite"
-        elif self._warning_count() != self._warnings:
-            self.unstable_reason = "MuJoCo reported bad qpos/qvel/qacc and reset the state"
-        if self.unstable_reason is not None:
+        if status:  # not STATUS_OK
+            if status == _kernel.STATUS_UNSTABLE:
+                self.unstable_reason = f"a velocity above {_kernel.VELOCITY_LIMIT:g} rad/s (m/s) or not finite"
+            else:
+                self.unstable_reason = "MuJoCo reported bad qpos/qvel/qacc and reset the state"
             raise SimulationUnstable(self.unstable_reason)
-        contact = self._contact_samples(samples)
+        contact = self._contact_samples(samples) if sample_every > 0 else self._no_contact
         if not keep:
             return None, contact
         motor = log.motor[:done].reshape(done, self.n, 3, len(_kernel.MOTOR_LOG))
@@ -524,9 +536,6 @@ class Hand:
             self._ext_on = False
             self.data.xfrc_applied[self.index.distal_body] = 0.0
 
-    def _warning_count(self) -> int:
-        return int(self.data.warning.number[_BAD_WARNINGS].sum())
-
     # ------------------------------------------------------------------ measurements
     def tip_position(self) -> np.ndarray:
         """TRUE link-side fingertip pad positions (n,3), world frame [m]."""
@@ -535,8 +544,7 @@ class Hand:
     def tip_force(self) -> np.ndarray:
         """TRUE net contact force on each fingertip (n,3), world frame [N] (acting on the finger): MuJoCo's
         contact sensor ``<f>_tip_force`` (reduce="netforce"), which reports the finger's force on its partners."""
-        adr = self.index.tip_force_adr[:, None] + np.arange(3)
-        return -self.data.sensordata[adr]
+        return -self._sensordata[self._tip_force_rows]
 
     @property
     def time(self) -> float:
@@ -568,6 +576,15 @@ class Hand:
             return self._ekf_x[:, 3:5].reshape(self.n, 3, 2).copy()
         return self._fric_fixed.reshape(self.n, 3, 2).copy()
 
+    def readings(self) -> np.ndarray:
+        """Per finger (n,15) what the sensors read and the controller derives from them at the last tick: encoders
+        θ (3), the observer's θ̇ (3), torque sensors τ_s (3), x(q̄(θ)) (3) and the estimated contact force at the
+        pad point (3): :meth:`encoder_positions`, :meth:`velocity_estimate`, :meth:`joint_torques`,
+        :meth:`controller_tip_position`, :meth:`estimated_tip_force`, in one array."""
+        n = self.n
+        parts = (self._theta_prev, self._vel_est, self._tau_s, self._x_theta, self._tip_force_estimate)
+        return np.concatenate([p.reshape(n, 3) for p in parts], axis=1)
+
     def controller_tip_position(self) -> np.ndarray:
         """The controller's fingertip x(q̄(θ)) (n,3) from the encoders at the last tick [m]."""
         return self._x_theta.copy()
@@ -580,6 +597,8 @@ class Hand:
         that unit normal touches the fingertip capsule, instead of at the pad point (under friction the
         moment arm matters).
         """
+        if normals is None:  # at the pad point: the kernel estimated it from its last readings
+            return self._tip_force_estimate.copy()
         return self._force_estimate(self._theta_prev, self._tau_s, normals)
 
     def sampled_force_estimates(self, samples: ContactSamples, normals=None) -> np.ndarray:

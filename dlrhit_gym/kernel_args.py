@@ -53,6 +53,7 @@ def plant(hand) -> _kernel.Plant:
         hand._torque_offset,
         np.ascontiguousarray(lo),
         np.ascontiguousarray(hi),
+        d.warning.number,
     )
 
 
@@ -84,6 +85,8 @@ def constants(hand) -> _kernel.Constants:
         alpha,
         c.max_target_rate * hand.dt,
         damping_every(hand.control_hz, c.damping_design_hz),
+        hand.params.geometry.distal_length,
+        hand.params.geometry.tip_radius,
     )
 
 
@@ -115,4 +118,5 @@ def state(hand) -> _kernel.State:
         hand._command_queue,
         hand._queue_head,
         hand._ramp_tick,
+        hand._tip_force_estimate,
     )

@@ -62,3 +62,4 @@ class ContactSamples(NamedTuple):
     tip_theta: np.ndarray  # (S, n, 3) [m] the controller's fingertip x(q̄(θ)) from the encoders
     encoder: np.ndarray  # (S, n, 3) [rad] encoder readings
     joint_torque: np.ndarray  # (S, n, 3) [N·m] torque-sensor readings τ_s
+    force_estimate: np.ndarray  # (S, n, 3) [N] the contact force estimated from these readings (the run's normals)

@@ -86,6 +86,20 @@ def test_instability_raises_and_keeps_state_finite():
     assert np.all(np.isfinite(hand.tip_position()))
 
 
+def test_a_state_mujoco_resets_ends_the_run():
+    """A link position beyond MuJoCo's limit (mjMAXVAL, 1e10) makes ``mj_step`` warn (mjWARN_BADQPOS) and reset
+    the data to rest, with finite velocities: the run must still end unstable, naming MuJoCo's reset."""
+    hand = Hand(fingers=("index",), seed=0)
+    hand.run(0.01)
+    hand.data.qpos[hand.index.link_qpos[0, 1]] = 1e11
+    with pytest.raises(SimulationUnstable, match="MuJoCo"):
+        hand.run(0.01)
+    assert "MuJoCo" in hand.unstable_reason
+    hand.reset()
+    hand.run(0.01)  # a reset clears it
+    assert hand.unstable_reason is None
+
+
 # ---------------------------------------------------------------- energy (24)–(25)
 def _lyapunov(hand: Hand, x_d: np.ndarray, K_x: float) -> float:
     """V of (24) with gravity off: link and shaped-motor kinetic energy, springs, Cartesian spring."""

@@ -73,13 +73,14 @@ from __future__ import annotations
 
 import dataclasses
 import inspect
+import math
 
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
 from ..contacts import contact_forces
-from ..hand import ContactSamples, Hand, SimulationUnstable
+from ..hand import ContactSamples, Hand, SimulationUnstable, all_finite
 from ..params import DISTAL_MAP, HandParams
 from ..workspace import CollisionCheck, fingertip_box, joint_limits
 from .arguments import (
@@ -313,6 +314,7 @@ class DLRHitEnv(gym.Env):
 
         # --- observation layout: the base's per-finger parts, then the task's named parts of one dry reset
         self._force_sampling(control_hz)
+        self._sample_normals = np.zeros((self.n, 3))  # of the samples' force estimates; a task's surface sets a row
         self._reset_episode(np.random.default_rng(0), None)
         task = self._task_observation()
         privileged = self._task_privileged_observation() if self.privileged else None
@@ -382,7 +384,9 @@ class DLRHitEnv(gym.Env):
 
     def _on_samples(self, samples: ContactSamples) -> None:
         """After the simulation of a step: the TRUE fingertip contact forces and pad positions sampled in it,
-        each (S, n, 3), oldest first (tasks with ``force_sample_hz`` > 0)."""
+        each (S, n, 3), oldest first, and the sensed force estimated at the same ticks, where a surface of
+        normal ``_sample_normals[f]`` touches finger f (a zero row: at the pad point) (tasks with
+        ``force_sample_hz`` > 0)."""
 
     @staticmethod
     def reward_from_terms(terms: dict[str, float]) -> tuple[float, dict[str, float]]:
@@ -488,7 +492,7 @@ class DLRHitEnv(gym.Env):
         self._before_step()
         try:
             if self._n_samples > 0:
-                self._on_samples(self.hand.run_sampled(self._step_dt, self._n_samples))
+                self._on_samples(self.hand.run_sampled(self._step_dt, self._n_samples, self._sample_normals))
             else:
                 self.hand.run(self._step_dt)
             self._forces = self.true_tip_forces()
@@ -515,9 +519,9 @@ class DLRHitEnv(gym.Env):
             ) from None
         if a.shape != self.action_space.shape:
             raise ValueError(f"action must have shape {self.action_space.shape}, got {a.shape}")
-        if not np.all(np.isfinite(a)):
+        if not all_finite(a):
             raise ValueError(f"action must be finite (no NaN or inf), got {a}")
-        return np.clip(a, -1.0, 1.0)
+        return np.minimum(np.maximum(a, -1.0), 1.0)
 
     # ------------------------------------------------------------------ actions (the mapping: controls.py)
     def stiffness_from_action(self, a: np.ndarray) -> np.ndarray:
@@ -560,17 +564,16 @@ class DLRHitEnv(gym.Env):
         """Per finger what the hand senses and its command, then the task's extras, then (``privileged``)
         the true state: flattened in the order of :attr:`observation_layout`."""
         h = self.hand
-        sensed = (h.encoder_positions(), h.velocity_estimate(), h.joint_torques(), h.controller_tip_position())
-        fingers = np.concatenate([*sensed, self.force_estimates(), self.controller.command_obs()], axis=1)
+        fingers = np.concatenate([h.readings(), self.controller.command_obs()], axis=1)
         parts = [fingers.ravel(), *self._task_values(self._task_observation(), self._task_names)]
         if self.privileged:
             parts.append(np.concatenate([h.tip_position(), self._forces], axis=1).ravel())
             parts += self._task_values(self._task_privileged_observation(), self._privileged_names)
         obs = np.concatenate(parts)
-        if not np.all(np.isfinite(obs)):
+        if not all_finite(obs):
             raise SimulationUnstable("non-finite sensor readings")
         # the bounds are generous physical limits; clipping only acts on a state about to diverge
-        return np.clip(obs, self.obs_low, self.obs_high)
+        return np.minimum(np.maximum(obs, self.obs_low), self.obs_high)
 
     @staticmethod
     def _task_values(named: dict[str, tuple], names: tuple[str, ...]) -> list[np.ndarray]:
@@ -621,6 +624,11 @@ class DLRHitEnv(gym.Env):
 
     def close(self):
         self._renderer.close()
+
+
+def norm(v: np.ndarray) -> float:
+    """The Euclidean norm of the vector ``v``: ``np.linalg.norm``'s own sqrt(v·v), without its checks (every step)."""
+    return math.sqrt(v.dot(v))
 
 
 def _copy_obs(obs):

@@ -66,7 +66,7 @@ class ImpedanceActionMap:
             x = x_d + a * self.max_target_step
         else:
             x = self.box_lo + (a + 1.0) / 2.0 * (self.box_hi - self.box_lo)
-        return np.clip(x, self.box_lo, self.box_hi)
+        return np.minimum(np.maximum(x, self.box_lo), self.box_hi)
 
     def target_to_action(self, x_d, current: np.ndarray) -> np.ndarray:
         """Target components (n,3) in [−1, 1] that move x_d from ``current`` toward ``x_d`` (n,3) as far as one

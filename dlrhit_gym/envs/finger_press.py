@@ -17,8 +17,9 @@ def rotate(v: np.ndarray, axis: np.ndarray, angle: float) -> np.ndarray:
 
 def band_streak(streak: int, force: np.ndarray, target: float, tolerance: float) -> int:
     """The count of consecutive samples within ``target ± tolerance`` after ``force``'s samples, in order."""
-    out = np.flatnonzero(~(np.abs(force - target) < tolerance))  # NaN counts as out of the band
-    return streak + force.size if out.size == 0 else force.size - 1 - int(out[-1])
+    for value in force.tolist():  # a dozen samples a step: a loop of floats beats numpy's calls
+        streak = streak + 1 if abs(value - target) < tolerance else 0  # NaN counts as out of the band
+    return streak
 
 
 class FingerPressEnv(DLRHitEnv):
@@ -96,6 +97,8 @@ class FingerPressEnv(DLRHitEnv):
         self._tip_len = self.hand.params.geometry.distal_length
         self._tip_radius = self.hand.params.geometry.tip_radius
         self._surface_geom = self.model.geom("surface").id
+        self._tip_xpos = self.data.xpos[self._tip_body]  # views of MjData (its arrays never move)
+        self._tip_xmat = self.data.xmat[self._tip_body]
 
     # ------------------------------------------------------------------ episode
     def _reset_task(self, rng, options):
@@ -123,6 +126,8 @@ class FingerPressEnv(DLRHitEnv):
         self._sensed_peak = 0.0  # the tallies of the torque sensors' estimate: the observation
         self._sensed_streak = 0
         self._normal_force = 0.0
+        self._sample_normals[0] = n  # the sensed force where the wall touches the fingertip
+        self._sensed_normal_force = float(self.surface_force_estimate(0, n) @ n)
         self._hold_samples = int(np.ceil(self.hold_seconds / self._sample_dt - 1e-9))
 
     def _before_step(self):
@@ -134,26 +139,24 @@ class FingerPressEnv(DLRHitEnv):
         self._step_peak = max(self._step_peak, float(fn.max()))
         self._peak = max(self._peak, self._step_peak)
         self._streak = band_streak(self._streak, fn, self.target_force, self.force_tolerance)
-        normals = np.zeros((self.n, 3))
-        normals[0] = self.surface_normal
-        fn_hat = self.hand.sampled_force_estimates(samples, normals)[:, 0] @ self.surface_normal
+        fn_hat = samples.force_estimate[:, 0] @ self.surface_normal
+        self._sensed_normal_force = float(samples.force_estimate[-1, 0] @ self.surface_normal)  # a dot as at reset
         self._sensed_peak = max(self._sensed_peak, float(fn_hat.max()))
         self._sensed_streak = band_streak(self._sensed_streak, fn_hat, self.target_force, self.force_tolerance)
 
     def gap(self) -> float:
         """Distance between the fingertip capsule and the wall plane [m] (0 when touching)."""
-        x = self.data.xpos[self._tip_body]
-        axis = self.data.xmat[self._tip_body].reshape(3, 3)[:, 0]
+        x = self._tip_xpos
+        axis = self._tip_xmat.reshape(3, 3)[:, 0]
         ends = np.array([x, x + self._tip_len * axis])
         return max(0.0, float(np.min((ends - self.surface_point) @ self.surface_normal)) - self._tip_radius)
 
     # ------------------------------------------------------------------ observation and score
     def _task_observation(self):
-        fn_hat = float(self.surface_force_estimate(0, self.surface_normal) @ self.surface_normal)
         return {
             "target_force": (self.target_force, 0.0, FORCE_BOUND),
             "surface_normal": (self.surface_normal, -1.0, 1.0),
-            "normal_force_estimate": (fn_hat, -FORCE_BOUND, FORCE_BOUND),
+            "normal_force_estimate": (self._sensed_normal_force, -FORCE_BOUND, FORCE_BOUND),
             "hold_estimate": (min(self._sensed_streak * self._sample_dt, self.hold_seconds), 0.0, self.hold_seconds),
             "peak_force_estimate": (min(self._sensed_peak, self.force_limit), 0.0, self.force_limit),
         }

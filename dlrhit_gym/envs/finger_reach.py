@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .base import DLRHitEnv
+from .base import DLRHitEnv, norm
 
 
 class FingerReachEnv(DLRHitEnv):
@@ -63,8 +63,8 @@ class FingerReachEnv(DLRHitEnv):
         return {"goal": (self.goal, -1.0, 1.0)}
 
     def _evaluate(self):
-        d = float(np.linalg.norm(self.hand.tip_position()[0] - self.goal))
-        sensed = float(np.linalg.norm(self.hand.controller_tip_position()[0] - self.goal))
+        d = norm(self.hand.tip_position()[0] - self.goal)
+        sensed = norm(self.hand.controller_tip_position()[0] - self.goal)
         success = d < self.success_distance
         reward, terms = self.reward_from_terms({"distance": -100.0 * d, "success": self.success_reward * success})
         info = {

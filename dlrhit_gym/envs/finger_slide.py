@@ -6,7 +6,7 @@ import numpy as np
 
 from ..params import DISTAL_MAP
 from ..workspace import solve_ik
-from .base import DLRHitEnv
+from .base import DLRHitEnv, norm
 from .controls import POSITION_BOUND
 from .observations import FORCE_BOUND
 
@@ -150,21 +150,22 @@ class FingerSlideEnv(DLRHitEnv):
         self.goal, self.start, self.length = goal, start, length
         self.target_force = self.target_force_value
         self._normal_force = 0.0
-        self._step_force_error = []
+        self._sample_normals[0] = (0.0, 0.0, 1.0)  # the sensed force where the table touches the fingertip
+        self._sensed_normal_force = float(self.surface_force_estimate(0, (0.0, 0.0, 1.0))[2])
+        self._step_force_error = _NO_SAMPLES
         self._wipe = WipeTally()  # TRUE force and pad position: reward and success
         self._sensed_wipe = WipeTally()  # sensed force and x(q̄(θ)): the observation
 
     def _before_step(self):
-        self._step_force_error = []
+        self._step_force_error = _NO_SAMPLES
 
     def _on_samples(self, samples):
         fn = samples.force[:, 0, 2]
         self._normal_force = float(fn[-1])
-        self._step_force_error.extend(np.abs(fn - self.target_force).tolist())
+        self._step_force_error = np.abs(fn - self.target_force)  # a step's samples (one run_sampled per step)
         self._wipe.add(fn, samples.tip[:, 0, :2], self.target_force, self.force_tolerance)
-        normals = np.zeros((self.n, 3))
-        normals[0, 2] = 1.0
-        fn_hat = self.hand.sampled_force_estimates(samples, normals)[:, 0, 2]
+        fn_hat = samples.force_estimate[:, 0, 2]
+        self._sensed_normal_force = float(fn_hat[-1])
         self._sensed_wipe.add(fn_hat, samples.tip_theta[:, 0, :2], self.target_force, self.force_tolerance)
 
     def render_markers(self):
@@ -172,12 +173,11 @@ class FingerSlideEnv(DLRHitEnv):
 
     # ------------------------------------------------------------------ observation and score
     def _task_observation(self):
-        fn_hat = float(self.surface_force_estimate(0, (0.0, 0.0, 1.0))[2])
         return {
             "goal": (self.goal, -POSITION_BOUND, POSITION_BOUND),
             "target_force": (self.target_force, 0.0, FORCE_BOUND),
             "surface_normal": (np.array([0.0, 0.0, 1.0]), -1.0, 1.0),
-            "normal_force_estimate": (fn_hat, -FORCE_BOUND, FORCE_BOUND),
+            "normal_force_estimate": (self._sensed_normal_force, -FORCE_BOUND, FORCE_BOUND),
             "stroke_start": (self.start, -POSITION_BOUND, POSITION_BOUND),
             "wiped_distance_estimate": (self._sensed_wipe.wiped, 0.0, POSITION_BOUND),
             "band_fraction_estimate": (self._sensed_wipe.band_fraction, 0.0, 1.0),
@@ -191,7 +191,7 @@ class FingerSlideEnv(DLRHitEnv):
 
     def _evaluate(self):
         tip = self.hand.tip_position()[0]
-        d = float(np.linalg.norm(tip[:2] - self.goal[:2]))
+        d = norm(tip[:2] - self.goal[:2])
         fn, fs = self._normal_force, self.target_force
         frac, wiped = self._wipe.band_fraction, self._wipe.wiped
         success = (
@@ -201,7 +201,7 @@ class FingerSlideEnv(DLRHitEnv):
             and wiped >= self.wiped_fraction_required * self.length
         )
         unwiped = max(0.0, self.wiped_fraction_required * self.length - wiped)
-        force_error = np.mean(self._step_force_error) if self._step_force_error else abs(fn - fs)
+        force_error = self._step_force_error.mean() if self._step_force_error.size else abs(fn - fs)
         reward, terms = self.reward_from_terms(
             {
                 "progress": -100.0 * max(d, unwiped),
@@ -222,6 +222,9 @@ class FingerSlideEnv(DLRHitEnv):
             "target_force": fs,
         }
         return float(reward), False, info
+
+
+_NO_SAMPLES = np.zeros(0)
 
 
 class WipeTally:

@@ -195,7 +195,7 @@ class HandGraspEnv(DLRHitEnv):
         f = samples.force
         self._step_peak = max(self._step_peak, float(np.sqrt((f * f).sum(axis=-1).max())))
         self._peak = max(self._peak, self._step_peak)
-        f_hat = np.linalg.norm(self.hand.sampled_force_estimates(samples).mean(axis=0), axis=-1)  # averaged: the
+        f_hat = np.linalg.norm(samples.force_estimate.mean(axis=0), axis=-1)  # averaged: the
         # sensor noise of single ticks would lift the peak by about 0.4 N
         self._sensed_peak = max(self._sensed_peak, float(f_hat.max()))
         touching = int(np.sum(f_hat > self.touch_force))

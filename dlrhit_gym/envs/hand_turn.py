@@ -153,7 +153,7 @@ class HandTurnEnv(DLRHitEnv):
         f = samples.force
         self._step_peak = max(self._step_peak, float(np.sqrt((f * f).sum(axis=-1).max())))
         self._peak = max(self._peak, self._step_peak)
-        f_hat = np.linalg.norm(self.hand.sampled_force_estimates(samples).mean(axis=0), axis=-1)
+        f_hat = np.linalg.norm(samples.force_estimate.mean(axis=0), axis=-1)
         self._sensed_peak = max(self._sensed_peak, float(f_hat.max()))
         sensed = abs(self._read_encoder() - self.target_angle) <= self.tolerance  # the tally the observation shows
         self._sensed_settled_steps = self._sensed_settled_steps + 1 if sensed else 0
