@@ -304,6 +304,16 @@ def test_samples_carry_the_sensor_readings_of_their_ticks():
     sensed = twins[0].sampled_force_estimates(samples)
     np.testing.assert_array_equal(sensed[-1], twins[0].estimated_tip_force())
     assert sensed[-1, 0] @ twins[0].surface.normal > 1.0
+    # the compiled loop's own estimates at the samples: those of the same readings, at the pad point or where
+    # the wall of the given normal touches the fingertip capsule
+    np.testing.assert_array_equal(samples.force_estimate, sensed)
+    normals = twins[0].surface.normal[None]
+    on_wall = twins[0].run_sampled(0.1, 25, normals)
+    np.testing.assert_array_equal(on_wall.force_estimate, twins[0].sampled_force_estimates(on_wall, normals))
+    np.testing.assert_array_equal(on_wall.force_estimate[-1], twins[0].estimated_tip_force(normals))
+    assert not np.array_equal(on_wall.force_estimate[-1], twins[0].estimated_tip_force())  # the moment arm
+    with pytest.raises(ValueError, match="normals"):
+        twins[0].run_sampled(0.1, 25, np.zeros((2, 3)))
 
 
 def test_recorded_runs_replay_through_bare_mujoco_to_the_same_state():
