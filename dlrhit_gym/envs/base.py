@@ -314,7 +314,9 @@ class DLRHitEnv(gym.Env):
 
         # --- observation layout: the base's per-finger parts, then the task's named parts of one dry reset
         self._force_sampling(control_hz)
-        self._sample_normals = np.zeros((self.n, 3))  # of the samples' force estimates; a task's surface sets a row
+        # where the samples' force estimates take the force to act (a task's surface sets a row at reset), and the
+        # sensed force there in the state now (the last sample's), as the task's observation reads it
+        self._sample_normals = np.zeros((self.n, 3))
         self._reset_episode(np.random.default_rng(0), None)
         task = self._task_observation()
         privileged = self._task_privileged_observation() if self.privileged else None
@@ -479,6 +481,7 @@ class DLRHitEnv(gym.Env):
         self._reset_task(rng, options)
         self.controller.reset(self.hand.target, k, xi)
         self._forces = self.true_tip_forces()
+        self._sensed_surface_force = self.hand.estimated_tip_force(self._sample_normals)
 
     def step(self, action):
         if self._needs_reset:
@@ -492,7 +495,9 @@ class DLRHitEnv(gym.Env):
         self._before_step()
         try:
             if self._n_samples > 0:
-                self._on_samples(self.hand.run_sampled(self._step_dt, self._n_samples, self._sample_normals))
+                samples = self.hand.run_sampled(self._step_dt, self._n_samples, self._sample_normals)
+                self._sensed_surface_force = samples.force_estimate[-1]
+                self._on_samples(samples)
             else:
                 self.hand.run(self._step_dt)
             self._forces = self.true_tip_forces()

@@ -127,7 +127,6 @@ class FingerPressEnv(DLRHitEnv):
         self._sensed_streak = 0
         self._normal_force = 0.0
         self._sample_normals[0] = n  # the sensed force where the wall touches the fingertip
-        self._sensed_normal_force = float(self.surface_force_estimate(0, n) @ n)
         self._hold_samples = int(np.ceil(self.hold_seconds / self._sample_dt - 1e-9))
 
     def _before_step(self):
@@ -140,7 +139,6 @@ class FingerPressEnv(DLRHitEnv):
         self._peak = max(self._peak, self._step_peak)
         self._streak = band_streak(self._streak, fn, self.target_force, self.force_tolerance)
         fn_hat = samples.force_estimate[:, 0] @ self.surface_normal
-        self._sensed_normal_force = float(samples.force_estimate[-1, 0] @ self.surface_normal)  # a dot as at reset
         self._sensed_peak = max(self._sensed_peak, float(fn_hat.max()))
         self._sensed_streak = band_streak(self._sensed_streak, fn_hat, self.target_force, self.force_tolerance)
 
@@ -156,7 +154,11 @@ class FingerPressEnv(DLRHitEnv):
         return {
             "target_force": (self.target_force, 0.0, FORCE_BOUND),
             "surface_normal": (self.surface_normal, -1.0, 1.0),
-            "normal_force_estimate": (self._sensed_normal_force, -FORCE_BOUND, FORCE_BOUND),
+            "normal_force_estimate": (
+                float(self._sensed_surface_force[0] @ self.surface_normal),
+                -FORCE_BOUND,
+                FORCE_BOUND,
+            ),
             "hold_estimate": (min(self._sensed_streak * self._sample_dt, self.hold_seconds), 0.0, self.hold_seconds),
             "peak_force_estimate": (min(self._sensed_peak, self.force_limit), 0.0, self.force_limit),
         }

@@ -151,7 +151,6 @@ class FingerSlideEnv(DLRHitEnv):
         self.target_force = self.target_force_value
         self._normal_force = 0.0
         self._sample_normals[0] = (0.0, 0.0, 1.0)  # the sensed force where the table touches the fingertip
-        self._sensed_normal_force = float(self.surface_force_estimate(0, (0.0, 0.0, 1.0))[2])
         self._step_force_error = _NO_SAMPLES
         self._wipe = WipeTally()  # TRUE force and pad position: reward and success
         self._sensed_wipe = WipeTally()  # sensed force and x(q̄(θ)): the observation
@@ -165,7 +164,6 @@ class FingerSlideEnv(DLRHitEnv):
         self._step_force_error = np.abs(fn - self.target_force)  # a step's samples (one run_sampled per step)
         self._wipe.add(fn, samples.tip[:, 0, :2], self.target_force, self.force_tolerance)
         fn_hat = samples.force_estimate[:, 0, 2]
-        self._sensed_normal_force = float(fn_hat[-1])
         self._sensed_wipe.add(fn_hat, samples.tip_theta[:, 0, :2], self.target_force, self.force_tolerance)
 
     def render_markers(self):
@@ -177,7 +175,7 @@ class FingerSlideEnv(DLRHitEnv):
             "goal": (self.goal, -POSITION_BOUND, POSITION_BOUND),
             "target_force": (self.target_force, 0.0, FORCE_BOUND),
             "surface_normal": (np.array([0.0, 0.0, 1.0]), -1.0, 1.0),
-            "normal_force_estimate": (self._sensed_normal_force, -FORCE_BOUND, FORCE_BOUND),
+            "normal_force_estimate": (float(self._sensed_surface_force[0, 2]), -FORCE_BOUND, FORCE_BOUND),
             "stroke_start": (self.start, -POSITION_BOUND, POSITION_BOUND),
             "wiped_distance_estimate": (self._sensed_wipe.wiped, 0.0, POSITION_BOUND),
             "band_fraction_estimate": (self._sensed_wipe.band_fraction, 0.0, 1.0),
