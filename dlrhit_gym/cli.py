@@ -200,6 +200,12 @@ def _add_train(sub) -> argparse.ArgumentParser:
     _add_train_demos_and_seeds(tp)
     _add_env_kwargs(tp)
     _add_threads(tp)
+    tp.add_argument(
+        "--fused-adam",
+        action="store_true",
+        help="torch's fused Adam for the networks: faster updates, rounded differently, so the run does not "
+        "reproduce one without it bit for bit (the shipped agents were trained without)",
+    )
     tp.add_argument("--no-progress", action="store_true", help="no progress bar (e.g. for log files)")
     return tp
 
@@ -413,6 +419,7 @@ def _train(args: argparse.Namespace) -> None:
         "residual_offset": args.residual_offset,
         "residual_base": dict(args.residual_base) if args.residual_base else None,
         "env_kwargs": _env_kwargs(args),
+        "fused_adam": args.fused_adam,
     }
     if args.seeds:
         from .seeds import format_seed_statistics, train_seeds

@@ -153,6 +153,18 @@ def plan_run(
     return plan
 
 
+def use_fused_adam(plan: Plan) -> None:
+    """Make the networks' Adam optimisers of ``plan`` torch's fused ones (``optimizer_kwargs`` ``fused=True`` in
+    its ``policy_kwargs``), and note it.  One kernel per step instead of a dozen tensor operations per parameter:
+    on the 2-core reference machine SAC on FingerPress ran 0–22 % (median 13 %) more env steps per second in
+    paired runs (docs/benchmarks.md).  The update is the same; its rounding is not, so a run with it does not
+    reproduce a run without it bit for bit (the shipped agents were trained without)."""
+    policy_kwargs = dict(plan.hyper.get("policy_kwargs", {}))
+    policy_kwargs["optimizer_kwargs"] = {**policy_kwargs.get("optimizer_kwargs", {}), "fused": True}
+    plan.hyper["policy_kwargs"] = policy_kwargs
+    plan.notes.append("torch's fused Adam: the same update, rounded differently from the default optimiser")
+
+
 def train(
     task: str,
     algo: str = "sac",
@@ -173,6 +185,7 @@ def train(
     residual: float | None = None,
     residual_offset: float | None = None,
     residual_base: dict | None = None,
+    fused_adam: bool = False,
 ) -> Path:
     """Train ``algo`` on ``task`` with the shipped hyperparameters (``algo_kwargs`` overrides some) and the
     config's env kwargs (``env_kwargs`` on top); returns the output directory (its ``summary.json`` holds the
@@ -188,15 +201,15 @@ def train(
     ``residual`` (a scale in (0, 2]) trains corrections to the scripted controller's actions instead (its own
     settings ``residual_base``, name → number), with ``residual_offset`` [m] an integrated x_d offset of at
     most that (:mod:`dlrhit_gym.envs.residual`): the actor's mean starts at zero, so the first policy is the
-    scripted controller, evaluated before the first step; ``residual.json`` tells evaluation the same."""
+    scripted controller (``residual.json`` tells evaluation).  ``fused_adam``: :func:`use_fused_adam`."""
     task = task_name(task)
     cls = algo_class(algo, "dlrhit-gym train")
-    require("tensorboard", "rl", "dlrhit-gym train (TensorBoard logs)")
-    for module in ("rich", "tqdm") if progress_bar else ():
-        require(module, "rl", "the progress bar of dlrhit-gym train")
+    _require_training_extras(progress_bar)
     say = print if verbose else (lambda *a, **k: None)
     cfg = load_config(task)
     plan = plan_run(task, cfg, algo, steps, n_envs, eval_every, eval_episodes, algo_kwargs, demos, residual is not None)
+    if fused_adam:
+        use_fused_adam(plan)
     set_threads(threads)
     kwargs = config_env_kwargs(cfg, env_kwargs)
     out = Path(out or Path("runs") / f"{task}-{algo}-s{seed}")
@@ -209,10 +222,16 @@ def train(
     model, demo_summary = _model(task, cls, algo, cfg, plan, env, seed, out, source, say, residual is not None)
     wall = _learn(model, env, eval_env, out, plan, n_envs, progress_bar, algo, residual is not None)
     write_learning_curve(out, title=f"{algo.upper()} on {env_id(task)} (seed {seed})", wall_time_s=wall)
-    run = {"task": task, "env_id": env_id(task), "algo": algo, "seed": seed, "n_envs": n_envs, "threads": threads}
-    run["residual"] = residual
+    run = dict(task=task, env_id=env_id(task), algo=algo, seed=seed, n_envs=n_envs, threads=threads, residual=residual)
     _write_summary(out, run, model, plan, wall, kwargs, demo_summary)
     return out
+
+
+def _require_training_extras(progress_bar: bool) -> None:
+    """TensorBoard, and with ``progress_bar`` rich and tqdm (the rl extra), or :class:`MissingDependency`."""
+    require("tensorboard", "rl", "dlrhit-gym train (TensorBoard logs)")
+    for module in ("rich", "tqdm") if progress_bar else ():
+        require(module, "rl", "the progress bar of dlrhit-gym train")
 
 
 def _plan_text(task: str, algo: str, cfg: dict, plan: Plan, n_envs: int, seed: int, threads, out: Path) -> str:

@@ -221,6 +221,49 @@ def test_threads_are_set(tmp_path):
 
 
 @pytest.mark.rl
+def test_fused_adam_makes_the_same_updates_rounded_differently(tmp_path):
+    """``fused_adam`` swaps the optimisers' kernel, not the update.  From the same initial weights and the same
+    batches of one replay buffer, 100 SAC gradient steps with the run's ``policy_kwargs`` and with and without
+    :func:`use_fused_adam` end at weights equal to rounding: here 1e-7 apart at most, where a 10 % change of
+    the learning rate moves them by 2e-2.  A run with it says so, and its saved model has the fused optimisers."""
+    import torch
+    from stable_baselines3 import SAC
+    from stable_baselines3.common.logger import configure
+    from stable_baselines3.common.utils import set_random_seed
+
+    from dlrhit_gym.training import Plan, use_fused_adam
+
+    set_threads(1)
+    env = gym.make("DLRHit/FingerReach-v0")
+    env.action_space.seed(0)
+    rng = np.random.default_rng(0)  # observations of a standardised scale, as training's normaliser makes them
+    shape = env.observation_space.shape
+    data = [
+        (rng.uniform(-1, 1, shape).astype(np.float32), env.action_space.sample(), rng.normal(size=1))
+        for _ in range(200)
+    ]
+    weights = {}
+    for fused in (False, True):
+        plan = Plan(100, 100, 1, {**load_config("FingerReach")["sac"], **SMOKE["sac"]})
+        if fused:
+            use_fused_adam(plan)
+        model = SAC("MlpPolicy", env, seed=0, device="cpu", **plan.hyper)
+        model.set_logger(configure(None, []))
+        for obs, action, reward in data:
+            model.replay_buffer.add(obs, obs, action, reward, np.array([0.0]), [{}])
+        set_random_seed(0)
+        model.train(gradient_steps=100, batch_size=32)
+        weights[fused] = torch.cat([p.detach().flatten() for p in model.policy.parameters()])
+    assert not torch.equal(weights[False], weights[True])  # another kernel's rounding ...
+    torch.testing.assert_close(weights[True], weights[False], rtol=1e-4, atol=1e-5)  # ... of the same updates
+    kw = {"steps": 96, "seed": 0, "eval_every": 96, "eval_episodes": 1, "progress_bar": False, "command": "pytest"}
+    out = train("FingerReach", "sac", out=tmp_path, algo_kwargs=SMOKE["sac"], fused_adam=True, **kw)
+    model = SAC.load(out / "model.zip", device="cpu")
+    assert model.actor.optimizer.defaults["fused"] and model.critic.optimizer.defaults["fused"]
+    assert any("fused Adam" in n for n in json.loads((out / "summary.json").read_text())["notes"])
+
+
+@pytest.mark.rl
 def test_policy_of_another_task_is_a_short_clear_error():
     with pytest.raises(ValueError) as e:
         evaluate("FingerPress", policy=baseline_path("FingerReach"), episodes=1)
