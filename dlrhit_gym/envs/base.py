@@ -418,13 +418,6 @@ class DLRHitEnv(gym.Env):
         (:meth:`Hand.estimated_tip_force`, with its ``normals``)."""
         return self.hand.estimated_tip_force(normals)
 
-    def surface_force_estimate(self, f: int, normal) -> np.ndarray:
-        """Sensed contact force (3,) [N] on finger ``f`` touching a surface of unit ``normal`` (see
-        :meth:`force_estimates`)."""
-        normals = np.zeros((self.n, 3))
-        normals[f] = normal
-        return self.force_estimates(normals)[f]
-
     def sample_posture(self, rng: np.random.Generator, margin: float = 0.1) -> np.ndarray:
         """Joint postures (n,3) drawn uniformly inside the limits shrunk by ``margin`` of each range."""
         span = self.q_hi - self.q_lo
