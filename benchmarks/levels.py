@@ -5,7 +5,8 @@ For FingerPress, FingerSlide, HandGrasp and HandTurn, at every level (``gym.make
 - ``scripted``: the unchanged scripted controller (``dlrhit_gym.envs.scripted``), in the task's shipped
   ``[env]`` configuration;
 - ``tuned``: the same controller with its own parameters searched over :data:`GRID` (a gentler force ramp,
-  a slower and more damped stroke, a stronger grip, a stiffer and firmer drag).  Each grid point plays
+  a slower and more damped stroke, a stronger grip with a third finger pressing on the object's top, a stiffer
+  and firmer drag).  Each grid point plays
   ``--search-episodes`` episodes of the validation range; the best one plays the test episodes.
 
 Both report on the test range (``dlrhit_gym.tasks.TEST_SEEDS``), which chose nothing.  Resumable: each
@@ -35,7 +36,7 @@ from dlrhit_gym.tasks import TEST_SEEDS, VALIDATION_SEEDS, env_id, task_env_kwar
 GRID = {
     "FingerPress": {"touch_depth": (1.0, 0.6, 0.3), "gain": (0.5, 0.2, 0.1)},
     "FingerSlide": {"speed": (0.0008, 0.0005, 0.0004), "damping_ratio": (1.2, 1.5), "stiffness": (300.0, 600.0)},
-    "HandGrasp": {"grip": (2.0, 3.5, 5.0), "stiffness": (400.0, 800.0)},
+    "HandGrasp": {"grip": (2.0, 3.5, 4.0, 5.0), "top_press": (0.0, 1.5)},  # 800 N/m, searched before, won nowhere
     "HandTurn": {"stiffness": (400.0, 800.0), "grip": (1.5, 3.0), "lead": (0.005, 0.006)},
 }
 

@@ -496,6 +496,27 @@ def test_a_grasp_object_falls_freely_with_its_drawn_mass(level, seed):
     assert d.qpos[u._qadr + 2] == pytest.approx(z0 - gravity * t * t / 2, abs=0.01 * gravity * t * t / 2)
 
 
+@pytest.mark.parametrize("seed", [1, 2])
+def test_the_scripted_grasps_top_press_presses_a_box_with_its_force(seed):
+    """With ``top_press`` the middle finger presses down on the box's flat top: integral action drives its
+    sensed force to the setting, and MuJoCo's contact force (the referee, not the torque sensors' estimate)
+    agrees within the estimate's 10 %; the pinch holds the box's weight and the press through drop and push."""
+    env = make("DLRHit/HandGrasp-v0")
+    u = env.unwrapped
+    policy = POLICIES["DLRHit/HandGrasp-v0"](env).configure({"top_press": 1.0})
+    obs, _ = env.reset(seed=seed, options={"object": "box"})
+    policy.reset()
+    middle, forces = u.fingers.index("middle"), []
+    for _ in range(90):
+        obs, _, _, _, info = env.step(policy(obs))
+        forces.append(u.hand.tip_force()[middle].copy())
+    f = np.mean(forces[-10:], axis=0)  # over the last 0.4 s
+    assert f[2] == pytest.approx(1.0, rel=0.1)
+    assert np.hypot(f[0], f[1]) < 0.3 * f[2]  # along the top's normal, within friction's share
+    assert not np.any(forces[0])  # it starts clear of the object
+    assert info["is_success"]
+
+
 def test_randomisation_changes_the_plant_not_the_controller():
     env = make("DLRHit/FingerPress-v0", randomize=True)
     u = env.unwrapped

@@ -229,7 +229,9 @@ class HandGraspPolicy(ScriptedPolicy):
     """Pinch across world y between the index finger (+y side) and the ring finger (−y side): move above
     the object's flanks, descend to the grasp height, close until each finger senses the contact, squeeze
     to a grip force by integrating the sensed force error, then lift 8 mm and hold.  Thumb, middle and
-    little finger keep their open posture."""
+    little finger keep their open posture, unless ``top_press`` > 0: then the middle finger is lowered onto
+    the object's top once the pinch closes and presses down with that force, integrated the same way
+    (the level table's search: 4 N of grip and 1.5 N on top at level 2)."""
 
     stiffness = 400.0
     grip = 2.0  # N per finger
@@ -240,11 +242,15 @@ class HandGraspPolicy(ScriptedPolicy):
     gain = 0.3
     lift = 0.008  # m
     pair = (("index", 1.0), ("ring", -1.0))
+    top_press = 0.0  # N the middle finger presses down on the object's top (0: it keeps its open posture)
+    top_step = 0.0005  # m per step the middle finger's x_d descends until it senses the top
 
     def reset(self):
         self.phase = "approach"
         self.depth = {}
         self.lifted = 0.0
+        self.top_z = None  # the middle finger's x_d height once it descends onto the top
+        self.top_depth = None  # its integrated press, once it senses the top
 
     def __call__(self, obs):
         env = self.env
@@ -288,7 +294,31 @@ class HandGraspPolicy(ScriptedPolicy):
                 target[idx[f]] = (x_pad, y, z_grip + self.lifted)
             if len(self.depth) == len(self.pair):
                 self.lifted = min(self.lift, self.lifted + 0.001)
+        if self.top_press > 0:
+            top = start[2] + (half[0] if kind == 0 else half[2])
+            target[self.fingers.index("middle")] = self._top_target(start, top, tips, force)
         return self.action(obs, target)
+
+    def _top_target(self, start, top, tips, force) -> tuple[float, float, float]:
+        """The middle finger's x_d: above the top (the pad point 6 mm over it, one fingertip radius toward
+        +x), then down by ``top_step`` per step until it senses the top, then pressing with ``top_press``."""
+        m = self.fingers.index("middle")
+        x = start[0] + self.env.hand.params.geometry.tip_radius
+        above = top + self.env.hand.params.geometry.tip_radius + 0.006
+        sensed = force[m, 2]  # the top pushes the fingertip up
+        if self.top_z is None:
+            if self.phase == "approach" or abs(tips[m, 2] - above) > 0.002:
+                return x, start[1], above
+            self.top_z = above
+        if self.top_depth is None:
+            if sensed < self.contact_force:
+                self.top_z -= self.top_step
+            else:
+                self.top_depth = 0.0
+        else:
+            self.top_depth += self.gain * (self.top_press - sensed) / self.stiffness
+            self.top_depth = min(max(self.top_depth, -0.005), 0.02)
+        return x, start[1], self.top_z - (self.top_depth or 0.0) + self.lifted
 
 
 class HandTurnPolicy(ScriptedPolicy):
