@@ -288,8 +288,7 @@ class HandGraspPolicy(ScriptedPolicy):
                     else:
                         self.depth[f] = 0.0
                 else:
-                    self.depth[f] += self.gain * (self.grip - sensed) / self.stiffness
-                    self.depth[f] = min(max(self.depth[f], -0.005), 0.02)
+                    self.depth[f] = self._pressed(self.depth[f], self.grip, sensed)
                 y = self.y[f] - s * self.depth.get(f, 0.0)
                 target[idx[f]] = (x_pad, y, z_grip + self.lifted)
             if len(self.depth) == len(self.pair):
@@ -299,12 +298,17 @@ class HandGraspPolicy(ScriptedPolicy):
             target[self.fingers.index("middle")] = self._top_target(start, top, tips, force)
         return self.action(obs, target)
 
+    def _pressed(self, depth: float, goal: float, sensed: float) -> float:
+        """A fingertip's x_d depth past its contact after one step of integral action on the sensed force
+        error (``goal`` − ``sensed`` [N]), kept within [−5, 20] mm."""
+        return min(max(depth + self.gain * (goal - sensed) / self.stiffness, -0.005), 0.02)
+
     def _top_target(self, start, top, tips, force) -> tuple[float, float, float]:
         """The middle finger's x_d: above the top (the pad point 6 mm over it, one fingertip radius toward
         +x), then down by ``top_step`` per step until it senses the top, then pressing with ``top_press``."""
         m = self.fingers.index("middle")
-        x = start[0] + self.env.hand.params.geometry.tip_radius
-        above = top + self.env.hand.params.geometry.tip_radius + 0.006
+        r = self.env.hand.params.geometry.tip_radius
+        x, above = start[0] + r, top + r + 0.006
         sensed = force[m, 2]  # the top pushes the fingertip up
         if self.top_z is None:
             if self.phase == "approach" or abs(tips[m, 2] - above) > 0.002:
@@ -316,8 +320,7 @@ class HandGraspPolicy(ScriptedPolicy):
             else:
                 self.top_depth = 0.0
         else:
-            self.top_depth += self.gain * (self.top_press - sensed) / self.stiffness
-            self.top_depth = min(max(self.top_depth, -0.005), 0.02)
+            self.top_depth = self._pressed(self.top_depth, self.top_press, sensed)
         return x, start[1], self.top_z - (self.top_depth or 0.0) + self.lifted
 
 
