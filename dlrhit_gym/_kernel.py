@@ -8,7 +8,9 @@ its own module (:mod:`kinematics`, :mod:`observer`, :mod:`impedance`, :mod:`fric
 
 from __future__ import annotations
 
+import ctypes
 import os
+import threading
 from typing import NamedTuple
 
 import llvmlite.binding as llvm
@@ -40,16 +42,52 @@ def mujoco_library(files: list[str], version: str) -> str | None:
     return min(libs, key=lambda f: (version not in f, f)) if libs else None
 
 
-def _load_mujoco_library() -> None:
-    """Make MuJoCo's C symbols visible to numba (the bindings ship ``libmujoco.so.*``)."""
+def _load_mujoco_library() -> str:
+    """Make MuJoCo's C symbols visible to numba (the bindings ship ``libmujoco.so.*``); returns its path."""
     here = os.path.dirname(mujoco.__file__)
     lib = mujoco_library(os.listdir(here), mujoco.__version__)
     if lib is None:
         raise ImportError(f"libmujoco not found beside the mujoco bindings in {here}")
     llvm.load_library_permanently(os.path.join(here, lib))
+    return os.path.join(here, lib)
 
 
-_load_mujoco_library()
+class ProfilerClock:
+    """MuJoCo's profiler clock ``mjcb_time``, paused while compiled runs step the physics.
+
+    The Python bindings install a default ``mjcb_time`` (a steady clock) when they make an ``MjData``; every
+    ``mj_step`` then reads it about twenty times to fill ``MjData.timer`` (the viewer's profiler): on the 2-core
+    reference machine 13 % of a one-finger physics step, 1 % of a five-finger one (docs/benchmarks.md).  Nothing
+    here reads ``MjData.timer``, so a :class:`Hand` run (and the bare replay that referees it) pauses the clock
+    (:meth:`pause`) and puts it back after (:meth:`resume`).  Runs on several threads at once count themselves
+    in: the clock comes back when the last one ends, unless something installed another meanwhile.  So the
+    ``MjData.timer`` of a Hand counts its runs' steps but not their time (``mujoco.viewer``'s profiler shows 0)."""
+
+    def __init__(self, library: str):
+        self._pointer = ctypes.c_void_p.in_dll(ctypes.CDLL(library), "mjcb_time")
+        self._lock = threading.Lock()
+        self._runs = 0
+        self._saved: int | None = None
+
+    def pause(self) -> None:
+        with self._lock:
+            if self._runs == 0:
+                self._saved, self._pointer.value = self._pointer.value, None
+            self._runs += 1
+
+    def resume(self) -> None:
+        with self._lock:
+            self._runs -= 1
+            if self._runs == 0 and self._pointer.value is None:
+                self._pointer.value = self._saved
+
+    @property
+    def installed(self) -> bool:
+        """Whether MuJoCo has a profiler clock now."""
+        return self._pointer.value is not None
+
+
+PROFILER_CLOCK = ProfilerClock(_load_mujoco_library())
 mj_step = types.ExternalFunction("mj_step", types.void(types.int64, types.int64))
 mj_forward = types.ExternalFunction("mj_forward", types.void(types.int64, types.int64))
 

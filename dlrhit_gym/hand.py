@@ -15,6 +15,7 @@ motor positions with gravity compensation ḡ(θ) and double-diagonalization dam
 from __future__ import annotations
 
 import dataclasses
+import math
 import os
 import warnings
 from collections.abc import Iterator
@@ -45,6 +46,11 @@ def all_finite(a: np.ndarray) -> bool:
     entries only where the sum is not finite (a sum of large finite entries can overflow)."""
     total = float(a.sum())
     return total - total == 0.0 or bool(np.isfinite(a).all())
+
+
+def diagonal_matrices(diagonals: np.ndarray) -> np.ndarray:
+    """The matrices (n,3,3) of the diagonals (n,3), zero elsewhere (one broadcast product, exact)."""
+    return diagonals[:, :, None] * _EYE3
 
 
 def _as_float_array(value, name: str, shape: tuple[int, ...], broadcast: bool = False) -> np.ndarray:
@@ -322,18 +328,18 @@ class Hand:
         """
         n = self.n
         xd = _as_float_array(x_d, "x_d", (n, 3))
+        K = xi = None
         if stiffness is not None:
             k = np.asarray(stiffness, dtype=float)
             if k.shape in ((3,), (n, 3)) or k.ndim == 0:  # diagonal: SPD exactly where every entry is > 0
                 diagonal = _as_float_array(k, "stiffness", (n, 3), broadcast=True)
                 if not np.all(diagonal > 0):
                     raise ValueError("stiffness must be symmetric positive definite (diagonal entries > 0)")
-                K = np.einsum("fi,ij->fij", diagonal, _EYE3)
+                K = diagonal_matrices(diagonal)
             else:
                 K = _as_float_array(k, "stiffness", (n, 3, 3))
                 if not np.allclose(K, np.swapaxes(K, 1, 2)) or np.any(np.linalg.eigvalsh(K) <= 0):
                     raise ValueError("stiffness must be symmetric positive definite (diagonal entries > 0)")
-            self._K_felt = K
         if damping_ratio is not None:
             xi = np.asarray(damping_ratio, dtype=float)
             if xi.ndim == 1 and xi.shape == (n,):
@@ -341,21 +347,33 @@ class Hand:
             xi = _as_float_array(xi, "damping_ratio", (n, 3), broadcast=True)
             if np.any(xi <= 0):
                 raise ValueError(f"damping_ratio must be > 0, got {xi}")
-            self._xi_cmd = xi
-        if self.stiffness_compensation or stiffness is not None:
-            self._K_cmd = self._motor_side_stiffness(self._K_felt)
-        if check_stability and (stiffness is not None or damping_ratio is not None):
-            stability.warn_if_unstable(self._K_cmd, self._xi_cmd, self.params.controller.inertia_scale, self.control_hz)
-        if not isinstance(ramp, (int, float)) or not np.isfinite(ramp) or ramp < 0:
+        if not isinstance(ramp, (int, float)) or not math.isfinite(ramp) or ramp < 0:
             raise ValueError(f"ramp must be a duration >= 0 [s], got {ramp!r}")
+        self.command_impedance(xd, K, xi, int(round(ramp * self.control_hz)))
+        if check_stability and (K is not None or xi is not None):
+            stability.warn_if_unstable(self._K_cmd, self._xi_cmd, self.params.controller.inertia_scale, self.control_hz)
+
+    def command_impedance(
+        self, x_d: np.ndarray, K: np.ndarray | None = None, xi: np.ndarray | None = None, ramp_ticks: int = 0
+    ) -> None:
+        """:meth:`set_target`'s command without its checks and conversions, for callers that made the arrays as
+        it would (the envs' controls, every step): ``x_d`` (n,3) finite, ``K`` (n,3,3) SPD or None (keep),
+        ``xi`` (n,3) > 0 or None (keep), all C-contiguous float64 and not written to afterwards; ``ramp_ticks``
+        control ticks of the linear ramp (0: a step)."""
+        if K is not None:
+            self._K_felt = K
+        if xi is not None:
+            self._xi_cmd = xi
+        if self.stiffness_compensation or K is not None:
+            self._K_cmd = self._motor_side_stiffness(self._K_felt)
         if self._ramp_ticks > 0:  # start from where the running ramp is now
             s = self._ramp_tick[0] / self._ramp_ticks
             self._xd_from = self._xd_from + s * (self._xd_cmd - self._xd_from)
         else:
             self._xd_from = self._xd_cmd
-        self._ramp_ticks = int(round(ramp * self.control_hz))
+        self._ramp_ticks = ramp_ticks
         self._ramp_tick[0] = 0
-        self._xd_cmd = xd
+        self._xd_cmd = x_d
         self._mode = _kernel.MODE_IMPEDANCE
 
     def _motor_side_stiffness(self, K: np.ndarray) -> np.ndarray:
@@ -382,7 +400,7 @@ class Hand:
                     f" posture (the joint springs alone give {limit:.0f} N/m along their softest direction);"
                     f" scaled to {MAX_SPRING_SHARE / rho:.2f} of the command",
                     stability.StabilityWarning,
-                    stacklevel=3,
+                    stacklevel=4,  # the caller of set_target (through command_impedance)
                 )
             Kp = np.linalg.inv(np.linalg.inv(Kf) - S)
             out[f] = 0.5 * (Kp + Kp.T)
@@ -445,7 +463,7 @@ class Hand:
             duration = float(duration)
         except (TypeError, ValueError):
             raise ValueError(f"duration must be a number of seconds, got {duration!r}") from None
-        if not np.isfinite(duration) or duration < 0:
+        if not math.isfinite(duration) or duration < 0:
             raise ValueError(f"duration must be finite and >= 0, got {duration}")
         return int(round(duration * self.control_hz))
 
@@ -504,7 +522,11 @@ class Hand:
         args = (n_ticks, noise, self._plant, self._chains, self._constants, cmd, self._state, log, samples)
         if self._run_ticks is None:  # every argument keeps its type (C-contiguous float64/int64 arrays)
             self._run_ticks = _kernel.entry_point(args)
-        status, done = self._run_ticks(*args)  # ends with mj_forward: the data describe the final state
+        _kernel.PROFILER_CLOCK.pause()  # MuJoCo's profiler clock: up to 13 % of an mj_step (ProfilerClock)
+        try:
+            status, done = self._run_ticks(*args)  # ends with mj_forward: the data describe the final state
+        finally:
+            _kernel.PROFILER_CLOCK.resume()
         if status:  # not STATUS_OK
             if status == _kernel.STATUS_UNSTABLE:
                 self.unstable_reason = f"a velocity above {_kernel.VELOCITY_LIMIT:g} rad/s (m/s) or not finite"

@@ -153,16 +153,33 @@ def plan_run(
     return plan
 
 
-def use_fused_adam(plan: Plan) -> None:
-    """Make the networks' Adam optimisers of ``plan`` torch's fused ones (``optimizer_kwargs`` ``fused=True`` in
-    its ``policy_kwargs``), and note it.  One kernel per step instead of a dozen tensor operations per parameter:
-    on the 2-core reference machine SAC on FingerPress ran 0–22 % (median 13 %) more env steps per second in
-    paired runs (docs/benchmarks.md).  The update is the same; its rounding is not, so a run with it does not
-    reproduce a run without it bit for bit (the shipped agents were trained without)."""
+SB3_ADAM_KWARGS = {"sac": {}, "ppo": {"eps": 1e-5}}
+"""SB3's Adam settings where ``policy_kwargs`` give no ``optimizer_kwargs`` (its ``ActorCriticPolicy`` then sets
+``eps`` 1e-5): kept when :func:`use_adam_kernel` gives them."""
+
+
+def use_adam_kernel(plan: Plan, algo: str, fused: bool = False) -> None:
+    """Which of torch's Adam implementations the networks of ``plan`` train with (``optimizer_kwargs`` in its
+    ``policy_kwargs``, over SB3's own settings :data:`SB3_ADAM_KWARGS` or a config's ``optimizer_kwargs``; none
+    where a config names its own ``optimizer_class``).
+
+    By default the multi-tensor one (``foreach=True``): on the CPU torch would otherwise loop over the
+    parameters in Python, and the multi-tensor step makes the same update bit for bit
+    (``tests/test_golden_training.py``) in 7–8 % less time per SAC gradient step on the 2-core reference
+    machine.  ``fused``: torch's fused kernel, 13 % less; the same update, but rounded differently, so a run
+    with it does not reproduce a run without it bit for bit (noted in the run's summary)."""
     policy_kwargs = dict(plan.hyper.get("policy_kwargs", {}))
-    policy_kwargs["optimizer_kwargs"] = {**policy_kwargs.get("optimizer_kwargs", {}), "fused": True}
+    if "optimizer_class" in policy_kwargs:
+        return
+    given = policy_kwargs.get("optimizer_kwargs")
+    kwargs = dict(SB3_ADAM_KWARGS[algo] if given is None else given)
+    if fused:
+        kwargs = {k: v for k, v in kwargs.items() if k != "foreach"} | {"fused": True}
+        plan.notes.append("torch's fused Adam: the same update, rounded differently from the default optimiser")
+    elif not kwargs.get("fused"):
+        kwargs.setdefault("foreach", True)
+    policy_kwargs["optimizer_kwargs"] = kwargs
     plan.hyper["policy_kwargs"] = policy_kwargs
-    plan.notes.append("torch's fused Adam: the same update, rounded differently from the default optimiser")
 
 
 def train(
@@ -201,15 +218,15 @@ def train(
     ``residual`` (a scale in (0, 2]) trains corrections to the scripted controller's actions instead (its own
     settings ``residual_base``, name → number), with ``residual_offset`` [m] an integrated x_d offset of at
     most that (:mod:`dlrhit_gym.envs.residual`): the actor's mean starts at zero, so the first policy is the
-    scripted controller (``residual.json`` tells evaluation).  ``fused_adam``: :func:`use_fused_adam`."""
+    scripted controller (``residual.json`` tells evaluation).  ``fused_adam``: torch's fused Adam instead of its
+    multi-tensor one (:func:`use_adam_kernel`)."""
     task = task_name(task)
     cls = algo_class(algo, "dlrhit-gym train")
     _require_training_extras(progress_bar)
     say = print if verbose else (lambda *a, **k: None)
     cfg = load_config(task)
     plan = plan_run(task, cfg, algo, steps, n_envs, eval_every, eval_episodes, algo_kwargs, demos, residual is not None)
-    if fused_adam:
-        use_fused_adam(plan)
+    use_adam_kernel(plan, algo, fused_adam)
     set_threads(threads)
     kwargs = config_env_kwargs(cfg, env_kwargs)
     out = Path(out or Path("runs") / f"{task}-{algo}-s{seed}")

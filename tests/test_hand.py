@@ -483,3 +483,42 @@ def test_a_ramped_target_moves_linearly_and_a_new_command_starts_where_the_ramp_
     np.testing.assert_allclose(trace.target[steady, 0], expected[steady], atol=0.03 * np.linalg.norm(step))
     with pytest.raises(ValueError, match="ramp"):
         hand.set_target(x0[None], ramp=-1.0)
+
+
+def test_a_run_pauses_mujocos_profiler_clock_and_puts_it_back():
+    """MuJoCo's profiler clock (``mjcb_time``, read by every mj_step to fill ``MjData.timer``) does not run while
+    the Hand runs, and is back after each run: after a plain run, a diverging one and runs on two threads at
+    once.  The referee is MuJoCo's own bookkeeping: a user's clock that counts its calls, and ``MjData.timer``."""
+    import threading
+
+    import mujoco
+
+    from dlrhit_gym._kernel import PROFILER_CLOCK
+
+    calls = []
+    previous = mujoco.get_mjcb_time()
+    mujoco.set_mjcb_time(lambda: float(len(calls.append(0) or calls)))
+    try:
+        hands = [Hand(fingers=("index",), seed=s) for s in (0, 1)]
+        step = hands[0].data.timer[int(mujoco.mjtTimer.mjTIMER_STEP)]
+        number, duration = int(step.number), float(step.duration)
+        calls.clear()  # making and resetting the hands ran MuJoCo from Python, clock and all
+        hands[0].run(0.01)
+        assert not calls and step.number == number + 50 and step.duration == duration  # 50 steps, no clock
+        assert PROFILER_CLOCK.installed
+        mujoco.mj_step(hands[0].model, hands[0].data)  # outside a run the user's clock runs again
+        assert calls and step.duration > duration
+        runs = [threading.Thread(target=h.run, args=(0.2,)) for h in hands]
+        for t in runs:
+            t.start()
+        for t in runs:
+            t.join()
+        assert PROFILER_CLOCK.installed and mujoco.get_mjcb_time() is not None
+        hands[0].data.qvel[:] = 1e9  # diverges at the first tick
+        with pytest.raises(SimulationUnstable):
+            hands[0].run(0.01)
+        count = len(calls)
+        mujoco.mj_step(hands[1].model, hands[1].data)
+        assert len(calls) > count
+    finally:
+        mujoco.set_mjcb_time(previous)

@@ -221,17 +221,19 @@ def test_threads_are_set(tmp_path):
 
 
 @pytest.mark.rl
-def test_fused_adam_makes_the_same_updates_rounded_differently(tmp_path):
-    """``fused_adam`` swaps the optimisers' kernel, not the update.  From the same initial weights and the same
-    batches of one replay buffer, 100 SAC gradient steps with the run's ``policy_kwargs`` and with and without
-    :func:`use_fused_adam` end at weights equal to rounding: here 1e-7 apart at most, where a 10 % change of
-    the learning rate moves them by 2e-2.  A run with it says so, and its saved model has the fused optimisers."""
+def test_adam_kernels_make_sb3s_updates_bit_for_bit_or_rounded_differently(tmp_path):
+    """The Adam kernel swaps the code of the optimisers' step, not the update.  From the same initial weights and
+    the same batches of one replay buffer, 100 SAC gradient steps with the run's ``policy_kwargs``: the default
+    multi-tensor Adam of :func:`use_adam_kernel` ends at SB3's own weights (torch's loop over the parameters) bit
+    for bit; the fused one at weights equal to rounding, here 1e-7 apart at most, where a 10 % change of the
+    learning rate moves them by 2e-2.  A run with the fused one says so, and its saved model has the fused
+    optimisers; PPO keeps SB3's own Adam epsilon (1e-5) beside the kernel."""
     import torch
-    from stable_baselines3 import SAC
+    from stable_baselines3 import PPO, SAC
     from stable_baselines3.common.logger import configure
     from stable_baselines3.common.utils import set_random_seed
 
-    from dlrhit_gym.training import Plan, use_fused_adam
+    from dlrhit_gym.training import Plan, use_adam_kernel
 
     set_threads(1)
     env = gym.make("DLRHit/FingerReach-v0")
@@ -243,19 +245,25 @@ def test_fused_adam_makes_the_same_updates_rounded_differently(tmp_path):
         for _ in range(200)
     ]
     weights = {}
-    for fused in (False, True):
+    for kernel in ("sb3", "foreach", "fused"):
         plan = Plan(100, 100, 1, {**load_config("FingerReach")["sac"], **SMOKE["sac"]})
-        if fused:
-            use_fused_adam(plan)
+        if kernel != "sb3":
+            use_adam_kernel(plan, "sac", fused=kernel == "fused")
         model = SAC("MlpPolicy", env, seed=0, device="cpu", **plan.hyper)
+        assert model.actor.optimizer.defaults["foreach"] is (True if kernel == "foreach" else None)
         model.set_logger(configure(None, []))
         for obs, action, reward in data:
             model.replay_buffer.add(obs, obs, action, reward, np.array([0.0]), [{}])
         set_random_seed(0)
         model.train(gradient_steps=100, batch_size=32)
-        weights[fused] = torch.cat([p.detach().flatten() for p in model.policy.parameters()])
-    assert not torch.equal(weights[False], weights[True])  # another kernel's rounding ...
-    torch.testing.assert_close(weights[True], weights[False], rtol=1e-4, atol=1e-5)  # ... of the same updates
+        weights[kernel] = torch.cat([p.detach().flatten() for p in model.policy.parameters()])
+    assert torch.equal(weights["foreach"], weights["sb3"])
+    assert not torch.equal(weights["fused"], weights["sb3"])  # another kernel's rounding ...
+    torch.testing.assert_close(weights["fused"], weights["sb3"], rtol=1e-4, atol=1e-5)  # ... of the same updates
+    plan = Plan(100, 100, 1, {"policy_kwargs": {"net_arch": [8]}})
+    use_adam_kernel(plan, "ppo")
+    defaults = PPO("MlpPolicy", env, device="cpu", n_steps=8, batch_size=8, **plan.hyper).policy.optimizer.defaults
+    assert defaults["eps"] == 1e-5 and defaults["foreach"]
     kw = {"steps": 96, "seed": 0, "eval_every": 96, "eval_episodes": 1, "progress_bar": False, "command": "pytest"}
     out = train("FingerReach", "sac", out=tmp_path, algo_kwargs=SMOKE["sac"], fused_adam=True, **kw)
     model = SAC.load(out / "model.zip", device="cpu")

@@ -5,18 +5,23 @@ torques) is replayed with nothing but MuJoCo: from a copy of the start state, ea
 torques into ``ctrl`` and calls the C ``mj_step`` from compiled code, so the replay goes through the same
 states, contacts and solver iterations as the run, without the controller and without Python's per-call cost.
 Scheduled inputs (an env's pushes, a moved support) are set before a run and so are part of its start state.
+
+The Hand's runs pause MuJoCo's profiler clock (:class:`~dlrhit_gym._kernel.ProfilerClock`), and so does the
+referee: the ratio compares the same MuJoCo work.  Beside it :func:`paired_cost` times the replay with the clock
+as the Python bindings install it, which is what a user's own ``mujoco.mj_step`` pays.
 """
 
 from __future__ import annotations
 
 import statistics
 import time
+from typing import NamedTuple
 
 import mujoco
 import numpy as np
 from numba import njit
 
-from .._kernel import mj_step
+from .._kernel import PROFILER_CLOCK, mj_step
 from ..hand import RunRecord
 
 
@@ -45,39 +50,68 @@ class BareReplay:
         tau = record.trace.motor_torque
         return np.ascontiguousarray(tau.reshape(tau.shape[0], -1))
 
-    def seconds(self, record: RunRecord, torques: np.ndarray | None = None) -> float:
-        """Wall seconds of the bare replay of ``record`` (``torques``: :meth:`torques` precomputed)."""
+    def seconds(self, record: RunRecord, torques: np.ndarray | None = None, profiler_clock: bool = False) -> float:
+        """Wall seconds of the bare replay of ``record`` (``torques``: :meth:`torques` precomputed).  MuJoCo's
+        profiler clock is paused as in the Hand's runs (the same MuJoCo work on both sides), or with
+        ``profiler_clock`` left as the bindings installed it (what a user's own ``mujoco.mj_step`` pays)."""
         tau = self.torques(record) if torques is None else torques
         mujoco.mj_copyData(self.data, self.model, record.start)
-        t0 = time.perf_counter()
-        _replay(self.model._address, self.data._address, self.n_sub, self.data.ctrl, self.actuator, tau)
-        return time.perf_counter() - t0
+        if not profiler_clock:
+            PROFILER_CLOCK.pause()
+        try:
+            t0 = time.perf_counter()
+            _replay(self.model._address, self.data._address, self.n_sub, self.data.ctrl, self.actuator, tau)
+            return time.perf_counter() - t0
+        finally:
+            if not profiler_clock:
+                PROFILER_CLOCK.resume()
 
     def final_qpos(self) -> np.ndarray:
         """The replay's last state (a check that it followed the run)."""
         return self.data.qpos.copy()
 
 
-def paired_cost(hand, records, advance, restart, repeats: int, units: int) -> tuple[float, float, float]:
+class PairedCost(NamedTuple):
+    """Seconds per unit (tick, env step) of the full runs and of their bare replay, each the best of the
+    repeats, and the median ratio over the repeats; the same for the bare replay with MuJoCo's profiler clock
+    as the bindings install it (``*_clock``: what bare ``mujoco.mj_step`` costs a user)."""
+
+    full: float
+    bare: float
+    ratio: float
+    bare_clock: float
+    ratio_clock: float
+
+
+def paired_cost(hand, records, advance, restart, repeats: int, units: int) -> PairedCost:
     """The recorded runs of ``hand`` (a :class:`~dlrhit_gym.Hand`) made again (``restart()`` resets to the
-    recorded start, ``advance(k)`` makes run ``k``), each followed by its bare replay; returns the best seconds
-    per unit (``units`` in all the runs: ticks, env steps) of the full runs and of the replays, and the median
-    ratio over ``repeats``.  Raises if the replay did not land on the run's final state (the comparison would
-    be unfair)."""
+    recorded start, ``advance(k)`` makes run ``k``), each followed by its bare replay, without and with the
+    profiler clock (the order of the two flips from run to run).  Raises if the replay did not land on the
+    run's final state (the comparison would be unfair)."""
     bare = BareReplay(hand.model, hand.index.actuator, hand.n_sub)
     torques = [bare.torques(r) for r in records]
-    full, replay = [], []
+    full, replay, clocked = [], [], []
     for _ in range(repeats):
         restart()
-        f = b = 0.0
+        f = b = c = 0.0
         for k, (record, tau) in enumerate(zip(records, torques, strict=True)):
             t0 = time.perf_counter()
             advance(k)
             f += time.perf_counter() - t0
-            b += bare.seconds(record, tau)
+            for clock in (False, True) if k % 2 == 0 else (True, False):
+                if clock:
+                    c += bare.seconds(record, tau, profiler_clock=True)
+                else:
+                    b += bare.seconds(record, tau)
         full.append(f)
         replay.append(b)
+        clocked.append(c)
     if not np.array_equal(hand.data.qpos, bare.final_qpos()):
         raise RuntimeError("the bare replay left the recorded trajectory: the comparison would be unfair")
-    ratio = statistics.median(x / y for x, y in zip(full, replay, strict=True))
-    return min(full) / units, min(replay) / units, ratio
+    return PairedCost(
+        min(full) / units,
+        min(replay) / units,
+        statistics.median(x / y for x, y in zip(full, replay, strict=True)),
+        min(clocked) / units,
+        statistics.median(x / y for x, y in zip(full, clocked, strict=True)),
+    )

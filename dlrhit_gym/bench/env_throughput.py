@@ -27,7 +27,9 @@ TASKS = [t for t in ENV_IDS if t != "DLRHit/HandReachDense-v0"]  # same dynamics
 
 def step_cost(task: str, seconds: float = 2.0, repeats: int = 3) -> dict:
     """``task``, ``steps_per_s`` (env steps per wall second, through gym.make's wrappers), ``step_ms``,
-    ``mj_step_ms`` (bare ``mj_step`` over one step's trajectory) and ``ratio`` = step / bare."""
+    ``mj_step_ms`` (bare ``mj_step`` over one step's trajectory, MuJoCo's profiler clock paused as in the env)
+    and ``ratio`` = step / bare; ``mj_step_clock_ms`` and ``ratio_clock`` against the bare replay with the clock
+    as the bindings install it (:func:`~dlrhit_gym.bench.bare.paired_cost`)."""
     # what gym.make returns (TimeLimit, OrderEnforcing, PassiveEnvChecker), its limit past one long episode
     env = gym.make(task, max_episode_steps=10**9)
     hand = env.unwrapped.hand
@@ -41,9 +43,17 @@ def step_cost(task: str, seconds: float = 2.0, repeats: int = 3) -> dict:
             env.step(action)
     if len(records) != n:
         raise RuntimeError(f"{task}: {len(records)} runs of the hand in {n} steps (one per step expected)")
-    f, b, ratio = paired_cost(hand, records, lambda k: env.step(action), lambda: env.reset(seed=0), repeats, n)
+    c = paired_cost(hand, records, lambda k: env.step(action), lambda: env.reset(seed=0), repeats, n)
     env.close()
-    return {"task": task, "steps_per_s": 1.0 / f, "step_ms": 1e3 * f, "mj_step_ms": 1e3 * b, "ratio": ratio}
+    return {
+        "task": task,
+        "steps_per_s": 1.0 / c.full,
+        "step_ms": 1e3 * c.full,
+        "mj_step_ms": 1e3 * c.bare,
+        "ratio": c.ratio,
+        "mj_step_clock_ms": 1e3 * c.bare_clock,
+        "ratio_clock": c.ratio_clock,
+    }
 
 
 def env_throughput(tasks=None, seconds: float = 2.0, repeats: int = 3) -> list[dict]:
@@ -58,11 +68,14 @@ def main(argv: list[str] | None = None) -> list[dict]:
     ap.add_argument("--task", action="append", help="env id (repeatable); default: every task")
     args = ap.parse_args(argv)
     rows = env_throughput(args.task, args.seconds, args.repeats)
-    print(f"| {'task':<24} | env steps/s | step [ms] | bare mj_step [ms] | ratio |")
-    print(f"|{'-' * 26}|-------------|-----------|-------------------|-------|")
+    print(
+        f"| {'task':<24} | env steps/s | step [ms] | bare mj_step [ms] | ratio | bare, profiler clock on [ms] |"
+        " ratio to it |"
+    )
+    print(f"|{'-' * 26}|-------------|-----------|-------------------|-------|{'-' * 30}|{'-' * 13}|")
     for r in rows:
         print(
             f"| {r['task']:<24} | {r['steps_per_s']:11.0f} | {r['step_ms']:9.2f} | {r['mj_step_ms']:17.2f} | "
-            f"{r['ratio']:5.2f} |"
+            f"{r['ratio']:5.2f} | {r['mj_step_clock_ms']:28.2f} | {r['ratio_clock']:11.2f} |"
         )
     return rows

@@ -39,8 +39,16 @@ def tick_cost(fingers, seconds: float = 2.0, repeats: int = 5, chunk: float = 0.
         for _ in range(n_chunks):
             hand.run(chunk)
     n_ticks = sum(len(r.trace.time) for r in records)
-    f, b, ratio = paired_cost(hand, records, lambda k: hand.run(chunk), lambda: hand.reset(seed=0), repeats, n_ticks)
-    return {"fingers": len(fingers), "tick_us": f * 1e6, "mj_step_us": b * 1e6, "ratio": ratio, "ticks_per_s": 1.0 / f}
+    c = paired_cost(hand, records, lambda k: hand.run(chunk), lambda: hand.reset(seed=0), repeats, n_ticks)
+    return {
+        "fingers": len(fingers),
+        "tick_us": c.full * 1e6,
+        "mj_step_us": c.bare * 1e6,
+        "ratio": c.ratio,
+        "ticks_per_s": 1.0 / c.full,
+        "mj_step_clock_us": c.bare_clock * 1e6,
+        "ratio_clock": c.ratio_clock,
+    }
 
 
 def main(argv: list[str] | None = None) -> list[dict]:
@@ -52,11 +60,15 @@ def main(argv: list[str] | None = None) -> list[dict]:
     ap.add_argument("--json", type=Path, default=None, metavar="FILE", help="also write the results as JSON")
     args = ap.parse_args(argv)
     rows = [tick_cost(f, args.seconds, args.repeats) for f in (("index",), FINGERS)]
-    print(f"| {'fingers':>7} | {'tick [µs]':>9} | {'bare mj_step [µs]':>17} | {'ratio':>5} | {'ticks/s':>8} |")
-    print(f"|{'-' * 9}|{'-' * 11}|{'-' * 19}|{'-' * 7}|{'-' * 10}|")
+    print(
+        f"| {'fingers':>7} | {'tick [µs]':>9} | {'bare mj_step [µs]':>17} | {'ratio':>5} | {'ticks/s':>8} |"
+        " bare, profiler clock on [µs] | ratio to it |"
+    )
+    print(f"|{'-' * 9}|{'-' * 11}|{'-' * 19}|{'-' * 7}|{'-' * 10}|{'-' * 30}|{'-' * 13}|")
     for r in rows:
         cells = (f"{r['fingers']:>7}", f"{r['tick_us']:9.2f}", f"{r['mj_step_us']:17.2f}", f"{r['ratio']:5.2f}")
-        print("| " + " | ".join(cells) + f" | {r['ticks_per_s']:8.0f} |")
+        clock = f"{r['mj_step_clock_us']:28.2f} | {r['ratio_clock']:11.2f}"
+        print("| " + " | ".join(cells) + f" | {r['ticks_per_s']:8.0f} | {clock} |")
     env_rows, vector_rows = [], []
     if not args.no_envs:
         from .env_throughput import main as env_main

@@ -21,6 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..hand import diagonal_matrices
 from ..kinematics import L_INV
 from ..params import COUPLING
 
@@ -93,7 +94,8 @@ class ImpedanceControl(Control):
 
     def __init__(self, env):
         self.hand, self.map, self.mode = env.hand, env.action_map, env.impedance_mode
-        self.ramp = env.dt if env.target_interpolation == "linear" else 0.0
+        ramp = env.dt if env.target_interpolation == "linear" else 0.0
+        self.ramp_ticks = int(round(ramp * env.hand.control_hz))  # Hand.set_target's ramp, in control ticks
         self.size = {"fixed": 3, "variable_kp": 6, "variable": 9}[self.mode]
         self.command_bounds = [(-POSITION_BOUND, POSITION_BOUND)] * 3 + [(-10.0, 10.0)] * 3 + [(0.0, 10.0)] * 3
 
@@ -103,17 +105,20 @@ class ImpedanceControl(Control):
         self._k_action = self.map.stiffness_to_action(stiffness)
 
     def apply(self, a: np.ndarray) -> None:
+        """The command of the action ``a`` (n, size), checked and clipped to [−1, 1] by the env: its x_d, K_x and
+        ξ are finite, in the box and positive by construction, so they go to the Hand without its checks
+        (:meth:`Hand.command_impedance`; a policy explores the whole gain box: no stability warning per step, a
+        diverging episode is truncated)."""
         self.x_d = self.map.target_from_action(a[:, :3], self.x_d)
-        if self.mode == "fixed":  # K and ξ stay as set at reset (skips the SPD check)
-            self.hand.set_target(self.x_d, ramp=self.ramp)
+        if self.mode == "fixed":  # K and ξ stay as set at reset
+            self.hand.command_impedance(self.x_d, ramp_ticks=self.ramp_ticks)
             return
         self.stiffness = self.map.stiffness_from_action(a[:, 3:6])
         self._k_action = self.map.stiffness_to_action(self.stiffness)
         if self.mode == "variable":
             self.damping_ratio = self.map.damping_from_action(a[:, 6:9])
-        # a policy explores the whole gain box: no stability warning per step (a diverging episode is truncated)
-        gains = {"stiffness": self.stiffness, "damping_ratio": self.damping_ratio}
-        self.hand.set_target(self.x_d, **gains, ramp=self.ramp, check_stability=False)
+        K = diagonal_matrices(self.stiffness)
+        self.hand.command_impedance(self.x_d, K, self.damping_ratio, self.ramp_ticks)
 
     def command_obs(self) -> np.ndarray:
         return np.concatenate([self.x_d, self._k_action, self.damping_ratio], axis=1)
