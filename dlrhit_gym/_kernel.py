@@ -55,31 +55,38 @@ def _load_mujoco_library() -> str:
 class ProfilerClock:
     """MuJoCo's profiler clock ``mjcb_time``, paused while compiled runs step the physics.
 
-    The Python bindings install a default ``mjcb_time`` (a steady clock) when they make an ``MjData``; every
-    ``mj_step`` then reads it about twenty times to fill ``MjData.timer`` (the viewer's profiler): on the 2-core
-    reference machine 13 % of a one-finger physics step, 1 % of a five-finger one (docs/benchmarks.md).  Nothing
-    here reads ``MjData.timer``, so a :class:`Hand` run (and the bare replay that referees it) pauses the clock
-    (:meth:`pause`) and puts it back after (:meth:`resume`).  Runs on several threads at once count themselves
-    in: the clock comes back when the last one ends, unless something installed another meanwhile.  So the
-    ``MjData.timer`` of a Hand counts its runs' steps but not their time (``mujoco.viewer``'s profiler shows 0)."""
+    MuJoCo's Python bindings install a default ``mjcb_time`` (a steady clock); every ``mj_step`` then reads it
+    some 20–40 times, a start and an end around each stage, to fill ``MjData.timer`` (the viewer's profiler): on
+    the 2-core reference machine 13 % of a one-finger physics step, 1 % of a five-finger one
+    (docs/benchmarks.md).  Nothing here reads ``MjData.timer``, so a :class:`Hand` run (and the bare replay that
+    referees it) pauses the clock (:meth:`pause`) and puts it back after (:meth:`resume`).  Runs on several
+    threads at once count themselves in: the clock comes back when the last one ends.  Where something set a
+    clock meanwhile (``mujoco.set_mjcb_time``), that one stays; where MuJoCo only put its default back, the
+    clock of the pause's start returns (a user's own included).  The clock is MuJoCo's, one per process: while a
+    Hand runs, no ``MjData`` of the process times its steps (another thread's simulation, ``mujoco.viewer``'s
+    profiler), and a Hand's own ``MjData.timer`` counts its runs' steps but not their time."""
 
     def __init__(self, library: str):
         self._pointer = ctypes.c_void_p.in_dll(ctypes.CDLL(library), "mjcb_time")
         self._lock = threading.Lock()
         self._runs = 0
-        self._saved: int | None = None
+        self._saved: int | None = None  # the pointer at the pause's start
+        self._callback = None  # and the bindings' Python clock then (None: their default or none)
 
     def pause(self) -> None:
         with self._lock:
             if self._runs == 0:
-                self._saved, self._pointer.value = self._pointer.value, None
+                self._saved, self._callback = self._pointer.value, mujoco.get_mjcb_time()
+                self._pointer.value = None
             self._runs += 1
 
     def resume(self) -> None:
         with self._lock:
             self._runs -= 1
-            if self._runs == 0 and self._pointer.value is None:
-                self._pointer.value = self._saved
+            if self._runs == 0:
+                now = self._pointer.value
+                if now is None or (now != self._saved and mujoco.get_mjcb_time() is self._callback):
+                    self._pointer.value = self._saved
 
     @property
     def installed(self) -> bool:

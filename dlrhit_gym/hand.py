@@ -349,23 +349,24 @@ class Hand:
                 raise ValueError(f"damping_ratio must be > 0, got {xi}")
         if not isinstance(ramp, (int, float)) or not math.isfinite(ramp) or ramp < 0:
             raise ValueError(f"ramp must be a duration >= 0 [s], got {ramp!r}")
-        self.command_impedance(xd, K, xi, int(round(ramp * self.control_hz)))
+        self._command_impedance(xd, K, xi, int(round(ramp * self.control_hz)))
         if check_stability and (K is not None or xi is not None):
             stability.warn_if_unstable(self._K_cmd, self._xi_cmd, self.params.controller.inertia_scale, self.control_hz)
 
-    def command_impedance(
+    def _command_impedance(
         self, x_d: np.ndarray, K: np.ndarray | None = None, xi: np.ndarray | None = None, ramp_ticks: int = 0
     ) -> None:
         """:meth:`set_target`'s command without its checks and conversions, for callers that made the arrays as
         it would (the envs' controls, every step): ``x_d`` (n,3) finite, ``K`` (n,3,3) SPD or None (keep),
         ``xi`` (n,3) > 0 or None (keep), all C-contiguous float64 and not written to afterwards; ``ramp_ticks``
-        control ticks of the linear ramp (0: a step)."""
+        control ticks of the linear ramp (0: a step).  Internal: arrays of another dtype, shape or layout reach
+        the compiled loop unchecked (wrong physics, or a crash)."""
         if K is not None:
             self._K_felt = K
         if xi is not None:
             self._xi_cmd = xi
         if self.stiffness_compensation or K is not None:
-            self._K_cmd = self._motor_side_stiffness(self._K_felt)
+            self._K_cmd = self._motor_side_stiffness(self._K_felt, stacklevel=4)  # the caller of set_target
         if self._ramp_ticks > 0:  # start from where the running ramp is now
             s = self._ramp_tick[0] / self._ramp_ticks
             self._xd_from = self._xd_from + s * (self._xd_cmd - self._xd_from)
@@ -376,7 +377,7 @@ class Hand:
         self._xd_cmd = x_d
         self._mode = _kernel.MODE_IMPEDANCE
 
-    def _motor_side_stiffness(self, K: np.ndarray) -> np.ndarray:
+    def _motor_side_stiffness(self, K: np.ndarray, stacklevel: int = 3) -> np.ndarray:
         """K (n,3,3) itself, or with ``stiffness_compensation`` K′ = (K⁻¹ − S)⁻¹ with S = J C Jᵀ the
         Cartesian compliance of the joint springs at the controller's posture q̄(θ) (J = ∂x/∂q).
 
@@ -400,7 +401,7 @@ class Hand:
                     f" posture (the joint springs alone give {limit:.0f} N/m along their softest direction);"
                     f" scaled to {MAX_SPRING_SHARE / rho:.2f} of the command",
                     stability.StabilityWarning,
-                    stacklevel=4,  # the caller of set_target (through command_impedance)
+                    stacklevel=stacklevel,
                 )
             Kp = np.linalg.inv(np.linalg.inv(Kf) - S)
             out[f] = 0.5 * (Kp + Kp.T)

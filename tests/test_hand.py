@@ -488,7 +488,8 @@ def test_a_ramped_target_moves_linearly_and_a_new_command_starts_where_the_ramp_
 def test_a_run_pauses_mujocos_profiler_clock_and_puts_it_back():
     """MuJoCo's profiler clock (``mjcb_time``, read by every mj_step to fill ``MjData.timer``) does not run while
     the Hand runs, and is back after each run: after a plain run, a diverging one and runs on two threads at
-    once.  The referee is MuJoCo's own bookkeeping: a user's clock that counts its calls, and ``MjData.timer``."""
+    once; a clock set during a run stays, where MuJoCo put its default back the user's returns.  The referee is
+    MuJoCo's own bookkeeping: a user's clock that counts its calls, and ``MjData.timer``."""
     import threading
 
     import mujoco
@@ -497,6 +498,7 @@ def test_a_run_pauses_mujocos_profiler_clock_and_puts_it_back():
 
     calls = []
     previous = mujoco.get_mjcb_time()
+    default = PROFILER_CLOCK._pointer.value  # the bindings' own clock
     mujoco.set_mjcb_time(lambda: float(len(calls.append(0) or calls)))
     try:
         hands = [Hand(fingers=("index",), seed=s) for s in (0, 1)]
@@ -520,5 +522,17 @@ def test_a_run_pauses_mujocos_profiler_clock_and_puts_it_back():
         count = len(calls)
         mujoco.mj_step(hands[1].model, hands[1].data)
         assert len(calls) > count
+        user = PROFILER_CLOCK._pointer.value  # the bindings' trampoline to the counting clock
+        PROFILER_CLOCK.pause()
+        PROFILER_CLOCK._pointer.value = default  # MuJoCo puts its default back meanwhile: the user's returns
+        PROFILER_CLOCK.resume()
+        assert PROFILER_CLOCK._pointer.value == user
+        other = []
+        PROFILER_CLOCK.pause()
+        mujoco.set_mjcb_time(lambda: float(len(other.append(0) or other)))  # set meanwhile: it stays
+        PROFILER_CLOCK.resume()
+        count = len(calls)
+        mujoco.mj_step(hands[1].model, hands[1].data)
+        assert other and len(calls) == count
     finally:
         mujoco.set_mjcb_time(previous)

@@ -107,18 +107,18 @@ class ImpedanceControl(Control):
     def apply(self, a: np.ndarray) -> None:
         """The command of the action ``a`` (n, size), checked and clipped to [−1, 1] by the env: its x_d, K_x and
         ξ are finite, in the box and positive by construction, so they go to the Hand without its checks
-        (:meth:`Hand.command_impedance`; a policy explores the whole gain box: no stability warning per step, a
+        (``Hand._command_impedance``; a policy explores the whole gain box: no stability warning per step, a
         diverging episode is truncated)."""
         self.x_d = self.map.target_from_action(a[:, :3], self.x_d)
         if self.mode == "fixed":  # K and ξ stay as set at reset
-            self.hand.command_impedance(self.x_d, ramp_ticks=self.ramp_ticks)
+            self.hand._command_impedance(self.x_d, ramp_ticks=self.ramp_ticks)
             return
         self.stiffness = self.map.stiffness_from_action(a[:, 3:6])
         self._k_action = self.map.stiffness_to_action(self.stiffness)
         if self.mode == "variable":
             self.damping_ratio = self.map.damping_from_action(a[:, 6:9])
         K = diagonal_matrices(self.stiffness)
-        self.hand.command_impedance(self.x_d, K, self.damping_ratio, self.ramp_ticks)
+        self.hand._command_impedance(self.x_d, K, self.damping_ratio, self.ramp_ticks)
 
     def command_obs(self) -> np.ndarray:
         return np.concatenate([self.x_d, self._k_action, self.damping_ratio], axis=1)
