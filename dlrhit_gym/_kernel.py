@@ -59,12 +59,12 @@ class ProfilerClock:
     some 20–40 times, a start and an end around each stage, to fill ``MjData.timer`` (the viewer's profiler): on
     the 2-core reference machine 13 % of a one-finger physics step, 1 % of a five-finger one
     (docs/benchmarks.md).  Nothing here reads ``MjData.timer``, so a :class:`Hand` run (and the bare replay that
-    referees it) pauses the clock (:meth:`pause`) and puts it back after (:meth:`resume`).  Runs on several
-    threads at once count themselves in: the clock comes back when the last one ends.  Where something set a
-    clock meanwhile (``mujoco.set_mjcb_time``), that one stays; where MuJoCo only put its default back, the
-    clock of the pause's start returns (a user's own included).  The clock is MuJoCo's, one per process: while a
-    Hand runs, no ``MjData`` of the process times its steps (another thread's simulation, ``mujoco.viewer``'s
-    profiler), and a Hand's own ``MjData.timer`` counts its runs' steps but not their time."""
+    referees it) pauses the clock and puts it back after: ``with PROFILER_CLOCK:`` (:meth:`pause`, :meth:`resume`).
+    Runs on several threads at once count themselves in: the clock comes back when the last one ends.  Where
+    something set a clock meanwhile (``mujoco.set_mjcb_time``), that one stays; where MuJoCo only put its default
+    back, the clock of the pause's start returns (a user's own included).  The clock is MuJoCo's, one per process:
+    while a Hand runs, no ``MjData`` of the process times its steps (another thread's simulation,
+    ``mujoco.viewer``'s profiler), and a Hand's own ``MjData.timer`` counts its runs' steps but not their time."""
 
     def __init__(self, library: str):
         self._pointer = ctypes.c_void_p.in_dll(ctypes.CDLL(library), "mjcb_time")
@@ -87,6 +87,13 @@ class ProfilerClock:
                 now = self._pointer.value
                 if now is None or (now != self._saved and mujoco.get_mjcb_time() is self._callback):
                     self._pointer.value = self._saved
+
+    def __enter__(self) -> ProfilerClock:
+        self.pause()
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.resume()
 
     @property
     def installed(self) -> bool:

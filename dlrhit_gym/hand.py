@@ -523,11 +523,8 @@ class Hand:
         args = (n_ticks, noise, self._plant, self._chains, self._constants, cmd, self._state, log, samples)
         if self._run_ticks is None:  # every argument keeps its type (C-contiguous float64/int64 arrays)
             self._run_ticks = _kernel.entry_point(args)
-        _kernel.PROFILER_CLOCK.pause()  # MuJoCo's profiler clock: up to 13 % of an mj_step (ProfilerClock)
-        try:
+        with _kernel.PROFILER_CLOCK:  # paused: MuJoCo's profiler clock costs up to 13 % of an mj_step
             status, done = self._run_ticks(*args)  # ends with mj_forward: the data describe the final state
-        finally:
-            _kernel.PROFILER_CLOCK.resume()
         if status:  # not STATUS_OK
             if status == _kernel.STATUS_UNSTABLE:
                 self.unstable_reason = f"a velocity above {_kernel.VELOCITY_LIMIT:g} rad/s (m/s) or not finite"

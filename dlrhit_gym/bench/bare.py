@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import statistics
 import time
+from contextlib import nullcontext
 from typing import NamedTuple
 
 import mujoco
@@ -56,15 +57,10 @@ class BareReplay:
         ``profiler_clock`` left as the bindings installed it (what a user's own ``mujoco.mj_step`` pays)."""
         tau = self.torques(record) if torques is None else torques
         mujoco.mj_copyData(self.data, self.model, record.start)
-        if not profiler_clock:
-            PROFILER_CLOCK.pause()
-        try:
+        with nullcontext() if profiler_clock else PROFILER_CLOCK:
             t0 = time.perf_counter()
             _replay(self.model._address, self.data._address, self.n_sub, self.data.ctrl, self.actuator, tau)
             return time.perf_counter() - t0
-        finally:
-            if not profiler_clock:
-                PROFILER_CLOCK.resume()
 
     def final_qpos(self) -> np.ndarray:
         """The replay's last state (a check that it followed the run)."""
@@ -93,19 +89,16 @@ def paired_cost(hand, records, advance, restart, repeats: int, units: int) -> Pa
     full, replay, clocked = [], [], []
     for _ in range(repeats):
         restart()
-        f = b = c = 0.0
+        f, bare_seconds = 0.0, {False: 0.0, True: 0.0}  # by profiler_clock
         for k, (record, tau) in enumerate(zip(records, torques, strict=True)):
             t0 = time.perf_counter()
             advance(k)
             f += time.perf_counter() - t0
             for clock in (False, True) if k % 2 == 0 else (True, False):
-                if clock:
-                    c += bare.seconds(record, tau, profiler_clock=True)
-                else:
-                    b += bare.seconds(record, tau)
+                bare_seconds[clock] += bare.seconds(record, tau, profiler_clock=clock)
         full.append(f)
-        replay.append(b)
-        clocked.append(c)
+        replay.append(bare_seconds[False])
+        clocked.append(bare_seconds[True])
     if not np.array_equal(hand.data.qpos, bare.final_qpos()):
         raise RuntimeError("the bare replay left the recorded trajectory: the comparison would be unfair")
     return PairedCost(

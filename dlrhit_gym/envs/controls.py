@@ -94,8 +94,8 @@ class ImpedanceControl(Control):
 
     def __init__(self, env):
         self.hand, self.map, self.mode = env.hand, env.action_map, env.impedance_mode
-        ramp = env.dt if env.target_interpolation == "linear" else 0.0
-        self.ramp_ticks = int(round(ramp * env.hand.control_hz))  # Hand.set_target's ramp, in control ticks
+        # "linear": x_d ramps over the whole env step (Hand.set_target's ramp of env.dt, in control ticks)
+        self.ramp_ticks = env.ticks_per_step if env.target_interpolation == "linear" else 0
         self.size = {"fixed": 3, "variable_kp": 6, "variable": 9}[self.mode]
         self.command_bounds = [(-POSITION_BOUND, POSITION_BOUND)] * 3 + [(-10.0, 10.0)] * 3 + [(0.0, 10.0)] * 3
 
