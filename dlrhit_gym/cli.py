@@ -41,6 +41,7 @@ tables over them, and residual.json beside the model.
 examples:
   dlrhit-gym train FingerReach --steps 2000 --out run
   dlrhit-gym train FingerPress --algo ppo --steps 20000 --n-envs 2 --eval-every 2000
+  dlrhit-gym train FingerPress --n-envs 2 --gradient-steps 2   SAC on two envs, one update per env step
   dlrhit-gym train FingerPress --level 2 --residual   residual SAC on the scripted press, at the top level"""
 
 
@@ -184,6 +185,14 @@ def _add_train(sub) -> argparse.ArgumentParser:
     tp.add_argument("--seed", type=int, default=0, help="seed of the agent and of the training envs (default: 0)")
     tp.add_argument(
         "--n-envs", type=_positive, default=1, help="parallel environments, stepped on threads (default: 1)"
+    )
+    tp.add_argument(
+        "--gradient-steps",
+        type=_positive,
+        default=None,
+        metavar="N",
+        help="SAC: gradient steps after each step of the envs together (default: the config's, 1); with "
+        "--n-envs K, K of them keep one update per env step",
     )
     tp.add_argument("--out", type=Path, default=None, help="output directory (default: runs/TASK-ALGO-sSEED)")
     tp.add_argument(
@@ -420,6 +429,7 @@ def _train(args: argparse.Namespace) -> None:
         "residual_base": dict(args.residual_base) if args.residual_base else None,
         "env_kwargs": _env_kwargs(args),
         "fused_adam": args.fused_adam,
+        "algo_kwargs": None if args.gradient_steps is None else {"gradient_steps": args.gradient_steps},
     }
     if args.seeds:
         from .seeds import format_seed_statistics, train_seeds

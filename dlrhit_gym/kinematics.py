@@ -259,10 +259,14 @@ class FingerChains:
 
     def tip_jacobian(self, f: int, q4: np.ndarray) -> np.ndarray:
         """∂x/∂q4 (3,4) of the fingertip pad."""
+        return self.tip_position_and_jacobian(f, q4)[1]
+
+    def tip_position_and_jacobian(self, f: int, q4: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The fingertip pad's position (3,) and ∂x/∂q4 (3,4), from one forward pass."""
         R, P, A, C, x = self.forward(f, q4)
         J = np.empty((1, 3, 4))
         point_jacobian(x[0], x[1], x[2], 2, A, P, J, 0)
-        return J[0]
+        return x, J[0]
 
     def _dynamics(self, f: int, q4: np.ndarray, with_mass: bool):
         R, P, A, C, x = self.forward(f, q4)

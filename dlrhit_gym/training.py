@@ -135,6 +135,8 @@ def plan_run(
     episodes = eval_episodes if eval_episodes is not None else run.get("eval_episodes", 10)
     eval_episodes = at_least_one("eval_episodes", episodes)
     plan = Plan(steps, eval_every, eval_episodes, {**cfg.get(algo, {}), **(algo_kwargs or {})}, demo_settings)
+    if algo == "ppo" and "gradient_steps" in (algo_kwargs or {}):
+        raise ValueError("gradient_steps is SAC's (PPO makes n_epochs passes over each rollout)")
     if algo == "ppo":
         n_steps, batch_size = plan.hyper.get("n_steps", 2048), plan.hyper.get("batch_size", 64)
         plan.hyper["n_steps"], plan.hyper["batch_size"] = ppo_rollout(steps, n_envs, n_steps, batch_size)
@@ -148,9 +150,22 @@ def plan_run(
         planned, why = math.ceil(steps / rollout) * rollout, f"PPO collects whole rollouts of {rollout} steps"
     else:
         planned, why = math.ceil(steps / n_envs) * n_envs, f"the {n_envs} envs step together"
+        plan.notes += _update_to_data_note(plan.hyper, n_envs)
     if planned != steps:
         plan.notes.append(f"runs {planned:,} steps, not {steps:,}: {why}")
     return plan
+
+
+def _update_to_data_note(hyper: dict, n_envs: int) -> list[str]:
+    """SAC's gradient steps per env step where several envs step together (SB3's ``gradient_steps`` follow
+    each step of them all), or nothing."""
+    gradient_steps, train_freq = hyper.get("gradient_steps", 1), hyper.get("train_freq", 1)
+    if n_envs == 1 or not isinstance(train_freq, int) or gradient_steps < 1:
+        return []
+    per_step = gradient_steps / (train_freq * n_envs)
+    keep = f"; --gradient-steps {gradient_steps * n_envs} keeps the config's {gradient_steps / train_freq:g}"
+    what = f"SAC: {per_step:g} gradient step{'s' if per_step != 1 else ''} per env step over the {n_envs} envs"
+    return [what + (keep if per_step < 1 else "")]
 
 
 SB3_ADAM_KWARGS = {"sac": {}, "ppo": {"eps": 1e-5}}

@@ -4,6 +4,7 @@ inverse kinematics onto it (used by the envs for goals, x_d bounds and scripted 
 from __future__ import annotations
 
 import copy
+import math
 
 import mujoco
 import numpy as np
@@ -12,6 +13,7 @@ from .hand import Hand
 from .params import DISTAL_MAP, HandParams
 
 _WORKSPACE_CACHE: dict[tuple, tuple[np.ndarray, np.ndarray]] = {}
+_IK_DAMPING = 1e-6 * np.eye(3)  # of the Gauss-Newton step of solve_ik
 
 
 def joint_limits(params: HandParams) -> tuple[np.ndarray, np.ndarray]:
@@ -51,15 +53,18 @@ def solve_ik(hand: Hand, f: int, target, q0, iterations: int = 50, tol: float = 
     q = np.clip(np.asarray(q0, float).copy(), lo, hi)
     target = np.asarray(target, float)
     err = np.inf
+    # FingerSlide's reset takes ~1000 steps of this loop: one forward pass each, np.linalg.norm's own
+    # sqrt(e·e) and np.clip's min/max without their wrappers (the same numbers)
     for _ in range(iterations):
         q4 = DISTAL_MAP @ q
-        e = target - hand.chains.tip_position(f, q4)
-        err = float(np.linalg.norm(e))
+        x, J4 = hand.chains.tip_position_and_jacobian(f, q4)
+        e = target - x
+        err = math.sqrt(e.dot(e))
         if err < tol:
             break
-        J = hand.chains.tip_jacobian(f, q4) @ DISTAL_MAP
-        dq = J.T @ np.linalg.solve(J @ J.T + 1e-6 * np.eye(3), e)
-        q = np.clip(q + dq, lo, hi)
+        J = J4 @ DISTAL_MAP
+        dq = J.T @ np.linalg.solve(J @ J.T + _IK_DAMPING, e)
+        q = np.minimum(np.maximum(q + dq, lo), hi)
     return q, err
 
 

@@ -172,6 +172,23 @@ def test_short_cli_run_evaluates_checkpoints_and_reports(tmp_path, capsys):
 
 
 @pytest.mark.rl
+def test_gradient_steps_keep_one_update_per_env_step_over_several_envs(tmp_path, capsys):
+    """SB3's gradient steps follow each step of all envs together: with --n-envs 2 the plan says the
+    config's one update per env step halves; --gradient-steps 2 gives it back, and reaches the model."""
+    from stable_baselines3 import SAC
+
+    argv = ["train", "FingerReach", "--steps", "20", "--n-envs", "2", "--eval-episodes", "1", "--no-progress"]
+    assert main([*argv, "--out", str(tmp_path / "a")]) == 0
+    assert "SAC: 0.5 gradient steps per env step over the 2 envs; --gradient-steps 2" in capsys.readouterr().out
+    assert main([*argv, "--gradient-steps", "2", "--out", str(tmp_path / "b")]) == 0
+    assert "SAC: 1 gradient step per env step over the 2 envs\n" in capsys.readouterr().out
+    assert SAC.load(tmp_path / "b" / "model.zip", device="cpu").gradient_steps == 2
+    with pytest.raises(SystemExit):
+        main(["train", "FingerReach", "--algo", "ppo", "--gradient-steps", "2", "--out", str(tmp_path / "c")])
+    assert "gradient_steps is SAC's" in capsys.readouterr().err
+
+
+@pytest.mark.rl
 def test_the_last_evaluation_and_checkpoint_are_at_the_end(tmp_path):
     out = train(
         "FingerPress", "sac", steps=150, out=tmp_path, eval_every=100, eval_episodes=1, progress_bar=False,

@@ -17,6 +17,14 @@ def _flat(obs):
     return np.concatenate([obs[k] for k in sorted(obs)], -1) if isinstance(obs, dict) else obs
 
 
+def _assert_same_infos(x: dict, y: dict) -> None:
+    """The same keys in the same order, each of the same dtype and values."""
+    assert list(x) == list(y)
+    for key in x:
+        assert x[key].dtype == y[key].dtype, key
+        np.testing.assert_array_equal(x[key], y[key], err_msg=key)
+
+
 @pytest.mark.parametrize("env_id", ["DLRHit/FingerPress-v0", "DLRHit/HandReach-v0"])
 def test_native_vector_env_equals_sync_vector_env_across_autoresets(env_id):
     native = gym.make_vec(env_id, num_envs=2, vectorization_mode="vector_entry_point", max_episode_steps=3)
@@ -24,9 +32,10 @@ def test_native_vector_env_equals_sync_vector_env_across_autoresets(env_id):
     assert isinstance(native.unwrapped, DLRHitVectorEnv)
     assert native.unwrapped.threads == min(2, os.cpu_count())  # one thread per env, at most one per CPU
     assert native.observation_space == sync.observation_space and native.action_space == sync.action_space
-    a, _ = native.reset(seed=5)
-    b, _ = sync.reset(seed=5)
+    a, info_a = native.reset(seed=5)
+    b, info_b = sync.reset(seed=5)
     np.testing.assert_array_equal(_flat(a), _flat(b))
+    _assert_same_infos(info_a, info_b)
     rng = np.random.default_rng(0)
     ended = 0
     for _ in range(8):  # two episodes of 3 steps and the autoreset steps after them
@@ -34,12 +43,47 @@ def test_native_vector_env_equals_sync_vector_env_across_autoresets(env_id):
         ra, rb = native.step(act), sync.step(act)
         for x, y in zip(ra[:4], rb[:4], strict=True):
             np.testing.assert_array_equal(_flat(x), _flat(y))
-        assert sorted(ra[4]) == sorted(rb[4])
-        np.testing.assert_array_equal(ra[4]["is_success"], rb[4]["is_success"])
+        _assert_same_infos(ra[4], rb[4])
         ended += int(np.sum(ra[3]))
     assert ended == 4  # both envs truncated twice
     native.close()
     sync.close()
+
+
+def test_native_vector_infos_are_gymnasiums_where_the_envs_infos_differ():
+    """Gymnasium's own ``VectorEnv._add_info``, env by env, is the referee: the same keys and order, dtypes,
+    values and masks where the envs' keys differ (a key of one env only, a text), for numpy scalars, ints and
+    mixed types."""
+    vec = DLRHitVectorEnv("DLRHit/FingerReach-v0", num_envs=3)
+    # "m": an int in the first env, floats after it: the first env's type makes the array's dtype
+    same = [
+        {"a": 1.5, "n": np.float32(i), "k": i, "ok": i == 1, "m": i and 1.5, "v": np.full(2, i, np.int16)}
+        for i in range(3)
+    ]
+    differ = [dict(same[0]), {**same[1], "sim_unstable": "a velocity above 1000"}, {"v": same[2]["v"], "a": 2}]
+    for infos in (same, differ):
+        referee = {}
+        for i, info in enumerate(infos):
+            referee = gym.vector.VectorEnv._add_info(vec, referee, info, i)
+        _assert_same_infos(vec._merge_infos(infos), referee)
+    vec.close()
+
+
+def test_the_pool_passes_over_a_share_left_by_an_interrupted_map():
+    """A map stopped while it waited (Ctrl-C) leaves its worker's share in the queue; the next map takes its own."""
+    import queue
+
+    from dlrhit_gym.envs.vector import ThreadPool
+
+    pool = ThreadPool([None, None], threads=2)
+    stale = queue.SimpleQueue()
+    stale.put((pool._ticket, ["an interrupted map's"]))
+    stale.put((pool._ticket + 1, ["this map's"]))
+    pool._ticket += 1
+    assert pool._result(stale) == ["this map's"]
+    assert pool.map(lambda i, env: i) == [0, 1]
+    pool.close()
+    pool.close()  # a second close returns
 
 
 def test_native_vector_env_checks_its_arguments():
@@ -82,10 +126,28 @@ def test_threaded_sb3_vec_env_equals_dummy_vec_env():
 def test_vector_throughput_benchmark_times_both_modes_in_alternating_chunks():
     from dlrhit_gym.bench.vector_throughput import vector_steps_per_second
 
-    row = vector_steps_per_second("DLRHit/FingerReach-v0", num_envs=2, steps=4, chunk=2)
+    row = vector_steps_per_second("DLRHit/FingerReach-v0", num_envs=2, steps=2, chunk=2)
     assert row["sync"] > 0 and row["native"] > 0 and np.isfinite(row["speedup"]) and row["speedup"] > 0
+    # one chunk: its share of the bare threads' ceiling at that moment is the one speed-up over the one ceiling
+    assert row["ceiling"] > 0 and row["share_of_ceiling"] == pytest.approx(row["speedup"] / row["ceiling"])
     with pytest.raises(ValueError, match="chunk"):
         vector_steps_per_second("DLRHit/FingerReach-v0", num_envs=2, steps=4, chunk=5)
+
+
+def test_cpu_steal_is_the_stolen_share_of_all_cpu_time_between_two_readings(tmp_path, monkeypatch):
+    """The share is Δsteal / Δ(all eight times of /proc/stat's cpu line), by hand from two made-up readings."""
+    from dlrhit_gym.bench.vector_throughput import CpuSteal
+
+    stat = tmp_path / "stat"
+    monkeypatch.setattr(CpuSteal, "STAT", str(stat))
+    stat.write_text("cpu  100 0 50 800 10 0 5 35 0 0\ncpu0 1 2 3\n")
+    with CpuSteal() as steal:
+        stat.write_text("cpu  160 0 70 900 10 0 5 95 0 0\ncpu0 1 2 3\n")  # +60 user +20 system +100 idle +60 steal
+    assert steal.share == pytest.approx(60 / 240)
+    monkeypatch.setattr(CpuSteal, "STAT", str(tmp_path / "none"))
+    with CpuSteal() as steal:
+        pass
+    assert steal.share is None
 
 
 # ---------------------------------------------------------------- faults

@@ -7,7 +7,7 @@ the timed pass makes the same steps again, each followed by the bare replay of i
 mapping, the compiled 5 kHz loop with its 250 Hz contact-force samples, observation, reward and info.  The
 ratio is the median over repeats, the times the best.
 
-    python benchmarks/env_throughput.py [--seconds 2] [--repeats 3] [--task DLRHit/HandReach-v0 ...]
+    python benchmarks/env_throughput.py [--seconds 2] [--repeats 3] [--task HandReach ...]
 """
 
 from __future__ import annotations
@@ -19,10 +19,17 @@ import numpy as np
 
 import dlrhit_gym.envs  # noqa: F401  (registers the tasks)
 from dlrhit_gym.envs import ENV_IDS
+from dlrhit_gym.tasks import env_id
 
 from .bare import paired_cost
 
 TASKS = [t for t in ENV_IDS if t != "DLRHit/HandReachDense-v0"]  # same dynamics as HandReach-v0
+
+
+def task_id(task: str) -> str:
+    """The registered id of ``task``: an id as registered (``DLRHit/HandReachDense-v0``), or a task's short
+    name or id in any of the forms :func:`dlrhit_gym.tasks.task_name` takes (``FingerPress``)."""
+    return task if task in ENV_IDS else env_id(task)
 
 
 def step_cost(task: str, seconds: float = 2.0, repeats: int = 3) -> dict:
@@ -58,14 +65,14 @@ def step_cost(task: str, seconds: float = 2.0, repeats: int = 3) -> dict:
 
 def env_throughput(tasks=None, seconds: float = 2.0, repeats: int = 3) -> list[dict]:
     """One :func:`step_cost` row per task (default: every task)."""
-    return [step_cost(task, seconds, repeats) for task in tasks or TASKS]
+    return [step_cost(task_id(task), seconds, repeats) for task in tasks or TASKS]
 
 
 def main(argv: list[str] | None = None) -> list[dict]:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seconds", type=float, default=2.0, help="simulated seconds per repeat")
     ap.add_argument("--repeats", type=int, default=3)
-    ap.add_argument("--task", action="append", help="env id (repeatable); default: every task")
+    ap.add_argument("--task", action="append", help="task name or env id (repeatable); default: every task")
     args = ap.parse_args(argv)
     rows = env_throughput(args.task, args.seconds, args.repeats)
     print(

@@ -27,6 +27,9 @@ import numpy as np
 from dlrhit_gym import FINGERS, Hand
 
 from .bare import paired_cost
+from .env_throughput import main as env_main
+from .vector_throughput import CpuSteal
+from .vector_throughput import main as vector_main
 
 
 def tick_cost(fingers, seconds: float = 2.0, repeats: int = 5, chunk: float = 0.2) -> dict:
@@ -59,6 +62,26 @@ def main(argv: list[str] | None = None) -> list[dict]:
     ap.add_argument("--no-vector", action="store_true", help="skip the vector-env timings")
     ap.add_argument("--json", type=Path, default=None, metavar="FILE", help="also write the results as JSON")
     args = ap.parse_args(argv)
+    with CpuSteal() as steal:  # the host's share of this machine's CPU time during the ticks and env steps
+        rows, env_rows = _ticks_and_env_steps(args)
+    vector_rows = []
+    if not args.no_vector:
+        print()
+        vector_rows = vector_main([])
+    if args.json is not None:
+        import numba
+
+        meta = {"mujoco": mujoco.__version__, "numpy": np.__version__, "numba": numba.__version__}
+        meta["machine"] = f"{platform.machine()} {os.cpu_count()} CPUs, Python {platform.python_version()}"
+        meta["cpu_steal"] = steal.share
+        results = {"ticks": rows, "env_steps": env_rows, "vector": vector_rows, **meta}
+        args.json.parent.mkdir(parents=True, exist_ok=True)
+        args.json.write_text(json.dumps(results, indent=2) + "\n")
+        print(f"results in {args.json}")
+    return rows
+
+
+def _ticks_and_env_steps(args: argparse.Namespace) -> tuple[list[dict], list[dict]]:
     rows = [tick_cost(f, args.seconds, args.repeats) for f in (("index",), FINGERS)]
     print(
         f"| {'fingers':>7} | {'tick [µs]':>9} | {'bare mj_step [µs]':>17} | {'ratio':>5} | {'ticks/s':>8} |"
@@ -69,24 +92,8 @@ def main(argv: list[str] | None = None) -> list[dict]:
         cells = (f"{r['fingers']:>7}", f"{r['tick_us']:9.2f}", f"{r['mj_step_us']:17.2f}", f"{r['ratio']:5.2f}")
         clock = f"{r['mj_step_clock_us']:28.2f} | {r['ratio_clock']:11.2f}"
         print("| " + " | ".join(cells) + f" | {r['ticks_per_s']:8.0f} | {clock} |")
-    env_rows, vector_rows = [], []
+    env_rows = []
     if not args.no_envs:
-        from .env_throughput import main as env_main
-
         print()
         env_rows = env_main(["--seconds", str(args.seconds), "--repeats", str(args.repeats)])
-    if not args.no_vector:
-        from .vector_throughput import main as vector_main
-
-        print()
-        vector_rows = vector_main([])
-    if args.json is not None:
-        import numba
-
-        meta = {"mujoco": mujoco.__version__, "numpy": np.__version__, "numba": numba.__version__}
-        meta["machine"] = f"{platform.machine()} {os.cpu_count()} CPUs, Python {platform.python_version()}"
-        results = {"ticks": rows, "env_steps": env_rows, "vector": vector_rows, **meta}
-        args.json.parent.mkdir(parents=True, exist_ok=True)
-        args.json.write_text(json.dumps(results, indent=2) + "\n")
-        print(f"results in {args.json}")
-    return rows
+    return rows, env_rows

@@ -16,7 +16,8 @@ observations as ``SyncVectorEnv`` for the same seeds and actions.
 from __future__ import annotations
 
 import os
-from concurrent.futures import ThreadPoolExecutor, wait
+import queue
+import threading
 from copy import deepcopy
 
 import gymnasium as gym
@@ -28,47 +29,84 @@ class ThreadPool:
     """A fixed pool that maps a function over sub-environments (index, env) and returns the results.
 
     ``threads`` threads share the envs (every ``threads``-th env to the same thread); the calling thread works
-    on the first share itself (one hand-off fewer per step than waiting for a worker).  Where a sub-env
-    raises, every share still runs to its end (no thread is left working on an env the caller may close),
-    then the first exception propagates, of its own type, with a note naming the sub-env
-    (``"in sub-env 1 of 2"``)."""
+    on the first share itself (one hand-off fewer per step than waiting for a worker).  Each worker waits on a
+    queue of its own (``queue.SimpleQueue``, C-implemented): a hand-off and back costs about a third less than
+    ``concurrent.futures``'s futures (docs/benchmarks.md).  Where a sub-env raises, every share still runs to its
+    end (no thread is left working on an env the caller may close), then the first exception in the order of
+    the shares propagates, of its own type, with a note naming the sub-env (``"in sub-env 1 of 2"``)."""
 
     def __init__(self, envs: list[gym.Env], threads: int | None = None):
         if threads is not None and int(threads) < 1:
             raise ValueError(f"threads must be >= 1 or None (one per CPU, at most one per env), got {threads}")
         self.envs = envs
         self.threads = min(len(envs), int(threads) if threads else os.cpu_count() or 1)
-        self._pool = ThreadPoolExecutor(max_workers=self.threads - 1) if self.threads > 1 else None
+        self._queues = [(queue.SimpleQueue(), queue.SimpleQueue()) for _ in range(self.threads - 1)]
+        self._workers = [
+            threading.Thread(target=_work, args=(jobs, done, envs), name=f"dlrhit-vector-{k}", daemon=True)
+            for k, (jobs, done) in enumerate(self._queues, 1)
+        ]
+        for worker in self._workers:
+            worker.start()
+        self._ticket = 0  # numbers each map's jobs
 
     def map(self, fn, indices=None) -> list:
         indices = list(range(len(self.envs)) if indices is None else indices)
-        if self._pool is None or len(indices) < 2:
-            return [self._call(fn, i) for i in indices]
+        if not self._workers or len(indices) < 2:
+            return [_call(fn, i, self.envs) for i in indices]
         groups = [indices[g :: self.threads] for g in range(min(self.threads, len(indices)))]
-
-        def run(group):
-            return [self._call(fn, i) for i in group]
-
-        futures = [self._pool.submit(run, group) for group in groups[1:]]
-        try:
-            results = dict(zip(groups[0], run(groups[0]), strict=True))
-        finally:
-            wait(futures)  # the workers' shares end too, even where the caller's raised
-        for group, future in zip(groups[1:], futures, strict=True):
-            results.update(zip(group, future.result(), strict=True))
+        queues = self._queues[: len(groups) - 1]
+        self._ticket += 1
+        for (jobs, _), group in zip(queues, groups[1:], strict=True):
+            jobs.put((self._ticket, fn, group))
+        shares = [_share(fn, groups[0], self.envs)]
+        shares += [self._result(done) for _, done in queues]  # the workers' shares end too, even where ours raised
+        for share in shares:
+            if isinstance(share, BaseException):
+                raise share
+        results = {i: r for group, share in zip(groups, shares, strict=True) for i, r in zip(group, share, strict=True)}
         return [results[i] for i in indices]
 
-    def _call(self, fn, i: int):
-        try:
-            return fn(i, self.envs[i])
-        except Exception as e:
-            e.add_note(f"in sub-env {i} of {len(self.envs)}")
-            raise
+    def _result(self, done: queue.SimpleQueue) -> list | BaseException:
+        """This map's share from a worker: a share left by a map that was interrupted (Ctrl-C) is passed over."""
+        while True:
+            ticket, share = done.get()
+            if ticket == self._ticket:
+                return share
 
     def close(self) -> None:
-        if self._pool is not None:
-            self._pool.shutdown(wait=True)
-            self._pool = None
+        """Ends the workers once they have finished what they hold (and returns at once when already closed)."""
+        workers, self._workers = self._workers, []
+        for jobs, _ in self._queues[: len(workers)]:
+            jobs.put(None)
+        for worker in workers:
+            worker.join()
+
+
+def _call(fn, i: int, envs: list[gym.Env]):
+    try:
+        return fn(i, envs[i])
+    except Exception as e:
+        e.add_note(f"in sub-env {i} of {len(envs)}")
+        raise
+
+
+def _share(fn, group: list[int], envs: list[gym.Env]) -> list | BaseException:
+    """The results of ``fn`` over one thread's share of the envs, or the exception that ended it."""
+    try:
+        return [_call(fn, i, envs) for i in group]
+    except BaseException as e:  # handed to the caller, which raises it
+        return e
+
+
+def _work(jobs: queue.SimpleQueue, done: queue.SimpleQueue, envs: list[gym.Env]) -> None:
+    """A worker's loop: a numbered share of the envs from ``jobs``, its number and results (or error) to ``done``;
+    None ends it."""
+    while (job := jobs.get()) is not None:
+        ticket, fn, group = job
+        done.put((ticket, _share(fn, group, envs)))
+
+
+_BATCHED = (int, float, bool, np.ndarray)  # info values that VectorEnv._add_info batches in arrays of their dtype
 
 
 class DLRHitVectorEnv(gym.vector.VectorEnv):
@@ -121,9 +159,7 @@ class DLRHitVectorEnv(gym.vector.VectorEnv):
         self._autoreset[:] = False
         self._terminations[:] = False
         self._truncations[:] = False
-        infos = {}
-        for i, (_, info) in enumerate(results):
-            infos = self._add_info(infos, info, i)
+        infos = self._merge_infos([info for _, info in results])
         self._observations = concatenate(self.single_observation_space, [o for o, _ in results], self._observations)
         return (deepcopy(self._observations) if self.copy else self._observations), infos
 
@@ -137,16 +173,35 @@ class DLRHitVectorEnv(gym.vector.VectorEnv):
             return env.step(actions[i])
 
         results = self._pool.map(one)
-        infos = {}
-        for i, (_, reward, terminated, truncated, info) in enumerate(results):
+        for i, (_, reward, terminated, truncated, _) in enumerate(results):
             self._rewards[i] = reward
             self._terminations[i] = terminated
             self._truncations[i] = truncated
-            infos = self._add_info(infos, info, i)
+        infos = self._merge_infos([r[4] for r in results])
         self._observations = concatenate(self.single_observation_space, [r[0] for r in results], self._observations)
         self._autoreset = np.logical_or(self._terminations, self._truncations)
         obs = deepcopy(self._observations) if self.copy else self._observations
         return obs, np.copy(self._rewards), np.copy(self._terminations), np.copy(self._truncations), infos
+
+    def _merge_infos(self, infos: list[dict]) -> dict:
+        """The sub-envs' infos as one Gymnasium vector info (``key``: an array over the envs, ``_key``: which
+        have it), as :meth:`VectorEnv._add_info` builds it env by env.  Where every env has the same keys of
+        numbers or arrays (an env step's infos), one array per key instead of one assignment per key and env."""
+        first = infos[0]
+        if not all(info.keys() == first.keys() for info in infos) or not all(
+            type(v) in _BATCHED or isinstance(v, np.number) for v in first.values()
+        ):
+            merged = {}
+            for i, info in enumerate(infos):
+                merged = self._add_info(merged, info, i)
+            return merged
+        every = np.ones(self.num_envs, dtype=np.bool_)
+        merged = {}
+        for key, value in first.items():
+            dtype = value.dtype if type(value) is np.ndarray else type(value)
+            merged[key] = np.array([info[key] for info in infos], dtype=dtype)
+            merged[f"_{key}"] = every.copy()
+        return merged
 
     def render(self):
         return tuple(env.render() for env in self.envs)
