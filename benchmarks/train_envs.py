@@ -1,12 +1,12 @@
 """Env steps per second of ``dlrhit-gym train`` (SAC) with K envs on the native thread pool and K gradient steps
 per step of them all, that is at one update per env step for every K, against one env.
 
-The configurations run in turn, one short training each (``--steps``, the config's 500 steps before the first
-update included), the order reversed every round, so that each round meets one moment of this VM's speed: the
-ratio to one env is taken within a round, and its median over the rounds is reported.  A run's env steps/s are
-over its whole wall time (set-up and its one-episode evaluations included).  Each run adds its row to
-``runs.jsonl`` as it ends (a stopped script reruns the round it was in); ``summary.json`` and ``ratios.png`` are
-rewritten after each round.
+The configurations run in turn, one short training each (``--steps``, the 500 steps before the first update
+that ``train_profile.py`` sets included), the order reversed every round, so that each round meets one moment
+of this VM's speed: the ratio to one env is taken within a round, and its median over the rounds is reported.
+A run's env steps/s are over its whole wall time (set-up and its one-episode evaluations included).  Each run
+adds its row to ``runs.jsonl`` as it ends (a stopped script reruns the round it was in); ``summary.json`` and
+``ratios.png`` are rewritten after each round.
 
     python benchmarks/train_envs.py [--task FingerPress] [--steps 2000] [--envs 1 2 4] [--rounds 14]
         [--out benchmarks/results/train_envs]
@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import platform
 import statistics
 import sys
@@ -27,19 +28,18 @@ sys.path.insert(0, str(Path(__file__).parent))
 from train_profile import _train  # noqa: E402  (a script beside this one)
 
 
-def _rounds(rows: list[dict]) -> dict[int, dict[int, float]]:
-    """round → n_envs → env steps/s, over the rounds that every configuration finished."""
+def _rounds(rows: list[dict], envs: list[int]) -> dict[int, dict[int, float]]:
+    """round → n_envs → env steps/s, over the rounds in which every one of ``envs`` finished."""
     by: dict[int, dict[int, float]] = {}
     for r in rows:
         by.setdefault(r["round"], {})[r["n_envs"]] = r["steps_per_s"]
-    width = max((len(v) for v in by.values()), default=0)
-    return {k: v for k, v in by.items() if len(v) == width}
+    return {k: v for k, v in by.items() if set(v) == set(envs)}
 
 
-def summarize(rows: list[dict], out: Path) -> dict:
+def summarize(rows: list[dict], envs: list[int], task: str, out: Path) -> dict:
     """Median and range over the rounds of each configuration's env steps/s over one env's; plotted."""
-    rounds = _rounds(rows)
-    envs = sorted({n for v in rounds.values() for n in v})
+    rounds = _rounds(rows, envs)
+    envs = sorted(envs)
     ratios = {n: [v[n] / v[1] for v in rounds.values()] for n in envs if n != 1}
     summary = {
         "rounds": len(rounds),
@@ -59,7 +59,7 @@ def summarize(rows: list[dict], out: Path) -> dict:
     for n, r in ratios.items():
         ax.plot(sorted(rounds), r, "o-", label=f"{n} envs, {n} gradient steps (median {statistics.median(r):.2f})")
     ax.axhline(1.0, color="grey", lw=0.8)
-    ax.set(xlabel="round", ylabel="env steps/s / one env's", title="SAC at one update per env step (FingerPress)")
+    ax.set(xlabel="round", ylabel="env steps/s / one env's", title=f"SAC at one update per env step ({task})")
     ax.legend(fontsize=8)
     fig.tight_layout()
     fig.savefig(out / "ratios.png", dpi=120)
@@ -80,20 +80,31 @@ def main(argv: list[str] | None = None) -> dict:
     a.out.mkdir(parents=True, exist_ok=True)
     log = a.out / "runs.jsonl"
     rows = [json.loads(line) for line in log.read_text().splitlines()] if log.exists() else []
-    done = _rounds(rows)
-    with tempfile.TemporaryDirectory() as tmp:
-        for n in a.envs:
-            _train(a.task, 600, n, n, Path(tmp) / f"warm{n}", "foreach")  # compile and load once
-        for k in range(len(done), a.rounds):
-            rows = [r for r in rows if r["round"] != k]  # a round cut off midway runs again
-            for n in a.envs if k % 2 == 0 else a.envs[::-1]:
-                t0 = time.perf_counter()
-                _train(a.task, a.steps, n, n, Path(tmp) / f"r{k}_{n}", "foreach")
-                row = {"round": k, "task": a.task, "n_envs": n, "gradient_steps": n, "steps": a.steps}
-                rows.append({**row, "steps_per_s": a.steps / (time.perf_counter() - t0)})
-                log.write_text("".join(json.dumps(r) + "\n" for r in rows))
-            print(json.dumps(summarize(rows, a.out)["ratio_to_one_env"]), flush=True)
-    return summarize(rows, a.out)
+    ours = [(r["task"], r["steps"]) == (a.task, a.steps) and r["n_envs"] in a.envs for r in rows]
+    others = [r for r, mine in zip(rows, ours, strict=True) if not mine]  # kept in the log, not counted
+    rows = [r for r, mine in zip(rows, ours, strict=True) if mine]
+    done = _rounds(rows, a.envs)
+    if len(done) < a.rounds:
+        with tempfile.TemporaryDirectory() as tmp:
+            for n in a.envs:
+                _train(a.task, 600, n, n, Path(tmp) / f"warm{n}", "foreach")  # compile and load once
+            for k in range(len(done), a.rounds):
+                rows = [r for r in rows if r["round"] != k]  # a round cut off midway runs again
+                for n in a.envs if k % 2 == 0 else a.envs[::-1]:
+                    t0 = time.perf_counter()
+                    _train(a.task, a.steps, n, n, Path(tmp) / f"r{k}_{n}", "foreach")
+                    row = {"round": k, "task": a.task, "n_envs": n, "gradient_steps": n, "steps": a.steps}
+                    rows.append({**row, "steps_per_s": a.steps / (time.perf_counter() - t0)})
+                    _write_rows(log, others + rows)
+                print(json.dumps(summarize(rows, a.envs, a.task, a.out)["ratio_to_one_env"]), flush=True)
+    return summarize(rows, a.envs, a.task, a.out)
+
+
+def _write_rows(log: Path, rows: list[dict]) -> None:
+    """The rows to ``log`` in one move (a run stopped while writing loses nothing)."""
+    part = log.with_suffix(".part")
+    part.write_text("".join(json.dumps(r) + "\n" for r in rows))
+    os.replace(part, log)
 
 
 if __name__ == "__main__":

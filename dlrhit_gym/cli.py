@@ -416,6 +416,8 @@ def _identify(args: argparse.Namespace) -> None:
 
 
 def _train(args: argparse.Namespace) -> None:
+    if args.algo == "ppo" and args.gradient_steps is not None:  # before any worker pool or Ray starts
+        raise ValueError("--gradient-steps is SAC's (PPO makes n_epochs passes over each rollout)")
     recipe = {
         "steps": args.steps,
         "n_envs": args.n_envs,

@@ -163,7 +163,7 @@ def _update_to_data_note(hyper: dict, n_envs: int) -> list[str]:
     if n_envs == 1 or not isinstance(train_freq, int) or gradient_steps < 1:
         return []
     per_step = gradient_steps / (train_freq * n_envs)
-    keep = f"; --gradient-steps {gradient_steps * n_envs} keeps the config's {gradient_steps / train_freq:g}"
+    keep = f"; --gradient-steps {gradient_steps * n_envs} makes it {gradient_steps / train_freq:g}"
     what = f"SAC: {per_step:g} gradient step{'s' if per_step != 1 else ''} per env step over the {n_envs} envs"
     return [what + (keep if per_step < 1 else "")]
 

@@ -179,13 +179,15 @@ def test_gradient_steps_keep_one_update_per_env_step_over_several_envs(tmp_path,
 
     argv = ["train", "FingerReach", "--steps", "20", "--n-envs", "2", "--eval-episodes", "1", "--no-progress"]
     assert main([*argv, "--out", str(tmp_path / "a")]) == 0
-    assert "SAC: 0.5 gradient steps per env step over the 2 envs; --gradient-steps 2" in capsys.readouterr().out
+    assert (
+        "SAC: 0.5 gradient steps per env step over the 2 envs; --gradient-steps 2 makes it 1" in capsys.readouterr().out
+    )
     assert main([*argv, "--gradient-steps", "2", "--out", str(tmp_path / "b")]) == 0
     assert "SAC: 1 gradient step per env step over the 2 envs\n" in capsys.readouterr().out
     assert SAC.load(tmp_path / "b" / "model.zip", device="cpu").gradient_steps == 2
     with pytest.raises(SystemExit):
         main(["train", "FingerReach", "--algo", "ppo", "--gradient-steps", "2", "--out", str(tmp_path / "c")])
-    assert "gradient_steps is SAC's" in capsys.readouterr().err
+    assert "--gradient-steps is SAC's" in capsys.readouterr().err
 
 
 @pytest.mark.rl

@@ -52,8 +52,8 @@ def test_native_vector_env_equals_sync_vector_env_across_autoresets(env_id):
 
 def test_native_vector_infos_are_gymnasiums_where_the_envs_infos_differ():
     """Gymnasium's own ``VectorEnv._add_info``, env by env, is the referee: the same keys and order, dtypes,
-    values and masks where the envs' keys differ (a key of one env only, a text), for numpy scalars, ints and
-    mixed types."""
+    values and masks where the envs' keys differ (a key of one env only, a text), for numpy scalars, ints,
+    mixed types and arrays of other shapes."""
     vec = DLRHitVectorEnv("DLRHit/FingerReach-v0", num_envs=3)
     # "m": an int in the first env, floats after it: the first env's type makes the array's dtype
     same = [
@@ -61,7 +61,8 @@ def test_native_vector_infos_are_gymnasiums_where_the_envs_infos_differ():
         for i in range(3)
     ]
     differ = [dict(same[0]), {**same[1], "sim_unstable": "a velocity above 1000"}, {"v": same[2]["v"], "a": 2}]
-    for infos in (same, differ):
+    shapes = [{"v": np.zeros(2)}, {"v": np.ones(1)}, {"v": np.full(2, 2.0)}]  # Gymnasium broadcasts the (1,)
+    for infos in (same, differ, shapes):
         referee = {}
         for i, info in enumerate(infos):
             referee = gym.vector.VectorEnv._add_info(vec, referee, info, i)
@@ -84,6 +85,49 @@ def test_the_pool_passes_over_a_share_left_by_an_interrupted_map():
     assert pool.map(lambda i, env: i) == [0, 1]
     pool.close()
     pool.close()  # a second close returns
+
+
+def test_close_from_another_thread_waits_for_the_map_it_meets():
+    """close() called just as a map hands its job to the worker (between the two) waits for that map, which
+    returns its results instead of waiting for a worker that has gone."""
+    import threading
+    import time
+
+    from dlrhit_gym.envs.vector import ThreadPool
+
+    pool = ThreadPool([None, None], threads=2)
+    jobs = pool._queues[0][0]
+
+    class ClosingQueue:
+        def put(self, job):
+            threading.Thread(target=pool.close, daemon=True).start()
+            time.sleep(0.2)  # close() has run into the map now
+            jobs.put(job)
+
+    pool._queues[0] = (ClosingQueue(), pool._queues[0][1])
+    results = []
+    mapping = threading.Thread(target=lambda: results.append(pool.map(lambda i, env: i)), daemon=True)
+    mapping.start()
+    mapping.join(timeout=10)
+    assert not mapping.is_alive() and results == [[0, 1]]
+    assert pool.map(lambda i, env: 2 * i) == [0, 2]  # closed: the caller alone
+
+
+def test_a_vector_env_nobody_closes_ends_its_workers():
+    """Dropped after stepping, without close(): the env is collected and the pool's threads end."""
+    import gc
+    import weakref
+
+    vec = DLRHitVectorEnv("DLRHit/FingerReach-v0", num_envs=2, threads=2)
+    vec.reset(seed=0)
+    vec.step(np.zeros(vec.action_space.shape, np.float32))
+    workers, gone = list(vec._pool._workers), weakref.ref(vec)
+    del vec
+    gc.collect()
+    assert gone() is None
+    for worker in workers:
+        worker.join(timeout=10)
+        assert not worker.is_alive()
 
 
 def test_native_vector_env_checks_its_arguments():

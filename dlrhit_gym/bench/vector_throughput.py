@@ -57,19 +57,37 @@ class CpuSteal:
         return [int(x) for x in fields[1:9]] if len(fields) >= 9 and fields[0] == "cpu" else None
 
 
-def vector_steps_per_second(env_id: str, num_envs: int, steps: int, chunk: int = 20) -> dict[str, float]:
+def vector_steps_per_second(env_id: str, num_envs: int, steps: int, chunk: int = 20) -> dict[str, float | None]:
     """Env steps (all envs together) per second of each mode over ``steps`` vector steps, timed in
     alternating chunks of ``chunk`` vector steps (the order flips every pair), and ``speedup``: the median
     over the chunk pairs of sync time / native time.  Each pair is followed by one round of
-    :class:`BareThreads` (``chunk`` env steps' physics, twice in a row and twice at once): ``ceiling`` is the
-    median of its speed-up, and ``share_of_ceiling`` the median over the chunks of speed-up / ceiling, both
-    measured at the same moments (None for one env)."""
+    :class:`BareThreads` (``chunk`` env steps' physics, twice in a row and twice at once on two threads, as
+    many as the native env has on two CPUs): ``ceiling`` is the median of its speed-up, and
+    ``share_of_ceiling`` the median over the chunks of speed-up / ceiling, both measured at the same moments
+    (None for one env)."""
     if chunk < 1 or steps < chunk:
         raise ValueError(f"chunk must be >= 1 and at most steps ({steps}), got {chunk}")
     envs = {mode: gym.make_vec(env_id, num_envs=num_envs, vectorization_mode=m) for mode, m in MODES.items()}
     bare = BareThreads(env_id, chunk) if num_envs > 1 else None  # one env: nothing to run in parallel
+    try:
+        seconds = _timed_chunks(envs, bare, steps // chunk, chunk)
+    finally:
+        for v in envs.values():
+            v.close()
+        if bare is not None:
+            bare.close()
+    rate = {mode: steps // chunk * chunk * num_envs / seconds[mode].sum() for mode in envs}
+    speedup = seconds["sync"] / seconds["native"]
+    row = {**rate, "speedup": float(np.median(speedup)), "ceiling": None, "share_of_ceiling": None}
+    if bare is not None:
+        ceiling = seconds["serial"] / seconds["parallel"]
+        row.update(ceiling=float(np.median(ceiling)), share_of_ceiling=float(np.median(speedup / ceiling)))
+    return row
+
+
+def _timed_chunks(envs: dict, bare: BareThreads | None, n_chunks: int, chunk: int) -> dict[str, np.ndarray]:
+    """Seconds of each chunk of each mode (sync, native), and of the bare round after it (serial, parallel)."""
     rng = np.random.default_rng(0)
-    n_chunks = steps // chunk
     actions = rng.uniform(-1, 1, (n_chunks, chunk, *envs["sync"].action_space.shape)).astype(np.float32)
     for v in envs.values():
         v.reset(seed=0)
@@ -85,16 +103,7 @@ def vector_steps_per_second(env_id: str, num_envs: int, steps: int, chunk: int =
             seconds[mode][k] = time.perf_counter() - t0
         if bare is not None:
             seconds["serial"][k], seconds["parallel"][k] = bare.round()
-    for v in envs.values():
-        v.close()
-    rate = {mode: n_chunks * chunk * num_envs / seconds[mode].sum() for mode in envs}
-    speedup = seconds["sync"] / seconds["native"]
-    row = {**rate, "speedup": float(np.median(speedup)), "ceiling": None, "share_of_ceiling": None}
-    if bare is not None:
-        bare.close()
-        ceiling = seconds["serial"] / seconds["parallel"]
-        row.update(ceiling=float(np.median(ceiling)), share_of_ceiling=float(np.median(speedup / ceiling)))
-    return row
+    return seconds
 
 
 class BareThreads:

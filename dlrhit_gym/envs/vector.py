@@ -18,6 +18,7 @@ from __future__ import annotations
 import os
 import queue
 import threading
+import weakref
 from copy import deepcopy
 
 import gymnasium as gym
@@ -33,7 +34,10 @@ class ThreadPool:
     queue of its own (``queue.SimpleQueue``, C-implemented): a hand-off and back costs about a third less than
     ``concurrent.futures``'s futures (docs/benchmarks.md).  Where a sub-env raises, every share still runs to its
     end (no thread is left working on an env the caller may close), then the first exception in the order of
-    the shares propagates, of its own type, with a note naming the sub-env (``"in sub-env 1 of 2"``)."""
+    the shares propagates, of its own type, with a note naming the sub-env (``"in sub-env 1 of 2"``).  One map
+    runs at a time (``close`` from another thread waits for it).  The workers are daemon threads and end with
+    :meth:`close`, or when the pool is collected, so a pool nobody closes does not keep the interpreter from
+    exiting."""
 
     def __init__(self, envs: list[gym.Env], threads: int | None = None):
         if threads is not None and int(threads) < 1:
@@ -48,6 +52,8 @@ class ThreadPool:
         for worker in self._workers:
             worker.start()
         self._ticket = 0  # numbers each map's jobs
+        self._lock = threading.Lock()  # one map at a time; close waits for it
+        self._stop = weakref.finalize(self, _stop, [jobs for jobs, _ in self._queues])
 
     def map(self, fn, indices=None) -> list:
         indices = list(range(len(self.envs)) if indices is None else indices)
@@ -55,11 +61,14 @@ class ThreadPool:
             return [_call(fn, i, self.envs) for i in indices]
         groups = [indices[g :: self.threads] for g in range(min(self.threads, len(indices)))]
         queues = self._queues[: len(groups) - 1]
-        self._ticket += 1
-        for (jobs, _), group in zip(queues, groups[1:], strict=True):
-            jobs.put((self._ticket, fn, group))
-        shares = [_share(fn, groups[0], self.envs)]
-        shares += [self._result(done) for _, done in queues]  # the workers' shares end too, even where ours raised
+        with self._lock:
+            if not self._workers:  # closed meanwhile by another thread
+                return [_call(fn, i, self.envs) for i in indices]
+            self._ticket += 1
+            for (jobs, _), group in zip(queues, groups[1:], strict=True):
+                jobs.put((self._ticket, fn, group))
+            shares = [_share(fn, groups[0], self.envs)]
+            shares += [self._result(done) for _, done in queues]  # the workers' shares end too, even where ours raised
         for share in shares:
             if isinstance(share, BaseException):
                 raise share
@@ -75,9 +84,9 @@ class ThreadPool:
 
     def close(self) -> None:
         """Ends the workers once they have finished what they hold (and returns at once when already closed)."""
-        workers, self._workers = self._workers, []
-        for jobs, _ in self._queues[: len(workers)]:
-            jobs.put(None)
+        with self._lock:
+            workers, self._workers = self._workers, []
+            self._stop()
         for worker in workers:
             worker.join()
 
@@ -101,12 +110,39 @@ def _share(fn, group: list[int], envs: list[gym.Env]) -> list | BaseException:
 def _work(jobs: queue.SimpleQueue, done: queue.SimpleQueue, envs: list[gym.Env]) -> None:
     """A worker's loop: a numbered share of the envs from ``jobs``, its number and results (or error) to ``done``;
     None ends it."""
-    while (job := jobs.get()) is not None:
-        ticket, fn, group = job
-        done.put((ticket, _share(fn, group, envs)))
+    while True:
+        job = jobs.get()
+        if job is None:
+            return
+        done.put((job[0], _share(job[1], job[2], envs)))
+        del job  # its function may hold the pool's owner: not kept while the worker waits
+
+
+def _stop(queues: list[queue.SimpleQueue]) -> None:
+    """Ends the workers of these job queues once they have finished what they hold."""
+    for jobs in queues:
+        jobs.put(None)
 
 
 _BATCHED = (int, float, bool, np.ndarray)  # info values that VectorEnv._add_info batches in arrays of their dtype
+
+
+def _alike(infos: list[dict]) -> bool:
+    """Whether every info has the first's keys, each value of the first's type (an array also of its shape),
+    and that a type :meth:`VectorEnv._add_info` batches by dtype (a number or an array; not ``final_obs``,
+    which Gymnasium >= 1.1 keeps as objects)."""
+    first = infos[0]
+    if "final_obs" in first or not all(info.keys() == first.keys() for info in infos[1:]):
+        return False
+    for key, value in first.items():
+        kind = type(value)
+        if kind not in _BATCHED and not isinstance(value, np.number):
+            return False
+        for info in infos[1:]:
+            other = info[key]
+            if type(other) is not kind or (kind is np.ndarray and other.shape != value.shape):
+                return False
+    return True
 
 
 class DLRHitVectorEnv(gym.vector.VectorEnv):
@@ -185,19 +221,16 @@ class DLRHitVectorEnv(gym.vector.VectorEnv):
 
     def _merge_infos(self, infos: list[dict]) -> dict:
         """The sub-envs' infos as one Gymnasium vector info (``key``: an array over the envs, ``_key``: which
-        have it), as :meth:`VectorEnv._add_info` builds it env by env.  Where every env has the same keys of
-        numbers or arrays (an env step's infos), one array per key instead of one assignment per key and env."""
-        first = infos[0]
-        if not all(info.keys() == first.keys() for info in infos) or not all(
-            type(v) in _BATCHED or isinstance(v, np.number) for v in first.values()
-        ):
+        have it), as :meth:`VectorEnv._add_info` builds it env by env.  Where the infos are alike (an env step's:
+        :func:`_alike`), one array per key instead of one assignment per key and env."""
+        if not _alike(infos):
             merged = {}
             for i, info in enumerate(infos):
                 merged = self._add_info(merged, info, i)
             return merged
         every = np.ones(self.num_envs, dtype=np.bool_)
         merged = {}
-        for key, value in first.items():
+        for key, value in infos[0].items():
             dtype = value.dtype if type(value) is np.ndarray else type(value)
             merged[key] = np.array([info[key] for info in infos], dtype=dtype)
             merged[f"_{key}"] = every.copy()
@@ -217,7 +250,7 @@ class DLRHitVectorEnv(gym.vector.VectorEnv):
         return self.call(name)
 
     def close_extras(self, **kwargs) -> None:
-        if hasattr(self, "_pool"):  # not when the constructor failed (Gymnasium closes in __del__ too)
+        if hasattr(self, "_pool"):  # not when the constructor failed
             self._pool.close()
         for env in getattr(self, "envs", []):
             env.close()
