@@ -48,6 +48,12 @@ def all_finite(a: np.ndarray) -> bool:
     return total - total == 0.0 or bool(np.isfinite(a).all())
 
 
+def norm(v: np.ndarray) -> float:
+    """The Euclidean norm of the vector ``v``: ``np.linalg.norm``'s own sqrt(v·v), without its checks (the envs'
+    every step, the inverse kinematics' every iteration)."""
+    return math.sqrt(v.dot(v))
+
+
 def diagonal_matrices(diagonals: np.ndarray) -> np.ndarray:
     """The matrices (n,3,3) of the diagonals (n,3), zero elsewhere (one broadcast product, exact)."""
     return diagonals[:, :, None] * _EYE3

@@ -4,12 +4,11 @@ inverse kinematics onto it (used by the envs for goals, x_d bounds and scripted 
 from __future__ import annotations
 
 import copy
-import math
 
 import mujoco
 import numpy as np
 
-from .hand import Hand
+from .hand import Hand, norm
 from .params import DISTAL_MAP, HandParams
 
 _WORKSPACE_CACHE: dict[tuple, tuple[np.ndarray, np.ndarray]] = {}
@@ -54,12 +53,12 @@ def solve_ik(hand: Hand, f: int, target, q0, iterations: int = 50, tol: float = 
     target = np.asarray(target, float)
     err = np.inf
     # FingerSlide's reset takes ~1000 steps of this loop: one forward pass each, np.linalg.norm's own
-    # sqrt(e·e) and np.clip's min/max without their wrappers (the same numbers)
+    # sqrt(e·e) (norm) and np.clip's min/max without their wrappers (the same numbers)
     for _ in range(iterations):
         q4 = DISTAL_MAP @ q
         x, J4 = hand.chains.tip_position_and_jacobian(f, q4)
         e = target - x
-        err = math.sqrt(e.dot(e))
+        err = norm(e)
         if err < tol:
             break
         J = J4 @ DISTAL_MAP

@@ -73,7 +73,6 @@ from __future__ import annotations
 
 import dataclasses
 import inspect
-import math
 
 import gymnasium as gym
 import numpy as np
@@ -622,11 +621,6 @@ class DLRHitEnv(gym.Env):
 
     def close(self):
         self._renderer.close()
-
-
-def norm(v: np.ndarray) -> float:
-    """The Euclidean norm of the vector ``v``: ``np.linalg.norm``'s own sqrt(v·v), without its checks (every step)."""
-    return math.sqrt(v.dot(v))
 
 
 def _copy_obs(obs):

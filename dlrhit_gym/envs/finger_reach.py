@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from .base import DLRHitEnv, norm
+from ..hand import norm
+from .base import DLRHitEnv
 
 
 class FingerReachEnv(DLRHitEnv):

@@ -4,9 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..hand import norm
 from ..params import DISTAL_MAP
 from ..workspace import solve_ik
-from .base import DLRHitEnv, norm
+from .base import DLRHitEnv
 from .controls import POSITION_BOUND
 from .observations import FORCE_BOUND
 
