@@ -31,6 +31,7 @@ import dlrhit_gym  # noqa: F401
 from dlrhit_gym.envs import env_class
 from dlrhit_gym.envs.scripted import scripted_policy
 from dlrhit_gym.episodes import run_episode
+from dlrhit_gym.fingerprint import fingerprint
 from dlrhit_gym.tasks import TEST_SEEDS, VALIDATION_SEEDS, env_id, task_env_kwargs
 
 GRID = {
@@ -135,6 +136,7 @@ def main(argv: list[str] | None = None) -> None:
                 "scripted_successes": scripted,
                 "tuned_successes": tuned,
                 "env_kwargs": task_env_kwargs(task, {"level": level}),
+                "platform": fingerprint(),
             }
             print(
                 f"{task:<12} level {level}: scripted {row['scripted']:.0%}, tuned {row['tuned']:.0%} {settings}",

@@ -1,11 +1,11 @@
 """Evaluation of policies (``dlrhit-gym evaluate``): a saved SB3 model, the shipped baseline or the scripted
 controller over seeded episodes — success rate, return, the task's metrics and motor work, every episode's
-return and success, the versions they depend on, and an optional video of the first episode.
+return and success, the platform they were computed on (versions, CPU, kernels: :mod:`dlrhit_gym.fingerprint`), and
+an optional video of the first episode.
 """
 
 from __future__ import annotations
 
-import importlib.metadata as md
 import json
 import shlex
 from pathlib import Path
@@ -15,15 +15,10 @@ import numpy as np
 
 from .episodes import episode_metrics, run_episode
 from .extras import require_sb3, set_threads
+from .fingerprint import fingerprint
 from .policies import make_actor, policy_file
 from .tasks import env_id, env_kwargs_arguments, task_env_kwargs, task_level, task_name
 from .video import check_video_path, write_video
-
-
-def versions(with_rl: bool) -> dict[str, str]:
-    """The versions an evaluation's numbers depend on (bit for bit): the simulator's, and the learner's."""
-    names = ["mujoco", "numpy", "numba"] + (["torch", "stable-baselines3"] if with_rl else [])
-    return {n: md.version(n) for n in names}
 
 
 def evaluate(
@@ -78,7 +73,8 @@ def evaluate(
 
 def summarize(task: str, actor: str, runs: list, seed: int, env_kwargs: dict, given: dict | None) -> dict:
     """The record of an evaluation: success rate, return, mean task metrics, every episode's return and
-    success, the env kwargs (``given``: those of the command line, for its ``command``) and the versions."""
+    success, the env kwargs (``given``: those of the command line, for its ``command``) and the platform, on which
+    a rerun gives these numbers bit for bit (elsewhere they agree to rounding, chaotic episodes apart)."""
     returns, successes = [ep.total_reward for ep in runs], [ep.success for ep in runs]
     metrics = [episode_metrics(ep) for ep in runs]
     keys = sorted({k for m in metrics for k in m})
@@ -98,7 +94,7 @@ def summarize(task: str, actor: str, runs: list, seed: int, env_kwargs: dict, gi
         "episode_returns": returns,
         "episode_successes": successes,
         "command": shlex.join([*command, *env_kwargs_arguments(given), "--json"]),
-        "versions": versions(with_rl=actor != "scripted"),
+        "platform": fingerprint(with_rl=actor != "scripted"),
     }
 
 

@@ -3,26 +3,27 @@ by ``tests/test_golden.py``, so that a change meant to preserve behaviour (a ref
 
     python tests/golden.py            # record tests/golden/*.npz with the code as it is now
 
-Each scenario returns named arrays.  The recording notes the MuJoCo and numpy versions: on the same versions
-the test demands bit-identical arrays; on others (CI's lowest versions) agreement within floating-point
-drift (:data:`CROSS_VERSION_RTOL`).
+Each scenario returns named arrays.  The recording notes its platform (:mod:`dlrhit_gym.fingerprint`): there
+the test demands bit-identical arrays; on another CPU or build (CI's lowest versions) agreement within
+rounding drift (:mod:`reproduction`).
 """
 
 from __future__ import annotations
 
 import dataclasses
+import json
 from pathlib import Path
 
 import numpy as np
 
 GOLDEN = Path(__file__).resolve().parent / "golden"
 TICK_STRIDE = 5  # keep every 5th tick of a trace (1 kHz): any change in the loop shows up there too
-CROSS_VERSION_RTOL = 1e-6  # relative to each array's largest magnitude: the rounding of another build
 CHAOTIC = ("episodes/FingerPress_variable_absolute",)
-"""Recordings that another build cannot follow within rounding: random absolute targets slam the fingertip
+"""Recordings that another platform cannot follow within rounding: random absolute targets slam the fingertip
 into the wall at every step, and each impact amplifies a build's 1e-11 differences (MuJoCo 4.0.1 against
-4.1.0) to 1e-3 within the 25 steps.  Across builds these are checked for shape and finiteness only; on the
-recording versions they are bit-identical like every other."""
+4.1.0) to 1e-3 within the 25 steps.  Elsewhere these are checked by their statistics; on the recording
+platform they are bit-identical like every other."""
+PLATFORM_KEY = "__platform"
 
 
 def _trace(trace) -> dict[str, np.ndarray]:
@@ -116,21 +117,26 @@ def _flat(obs) -> np.ndarray:
 SCENARIOS = {f.__name__: f for f in (free_step, wall_push_release, control_modes, episodes)}
 
 
-def versions() -> dict[str, str]:
-    import mujoco
-    import numba
+def platform() -> dict:
+    from dlrhit_gym.fingerprint import fingerprint
 
-    return {"mujoco": mujoco.__version__, "numpy": np.__version__, "numba": numba.__version__}
+    return fingerprint()
 
 
-def record() -> None:
-    GOLDEN.mkdir(exist_ok=True)
+def recorded_platform(recording) -> dict | None:
+    """The platform a loaded recording names (None: one from before platforms were recorded)."""
+    return json.loads(str(recording[PLATFORM_KEY])) if PLATFORM_KEY in recording.files else None
+
+
+def record(folder: Path = GOLDEN) -> None:
+    folder.mkdir(exist_ok=True)
     for name, scenario in SCENARIOS.items():
         arrays = scenario()
-        meta = {f"__version_{k}": np.array(v) for k, v in versions().items()}
-        np.savez_compressed(GOLDEN / f"{name}.npz", **arrays, **meta)
-        print(f"recorded {GOLDEN / name}.npz ({len(arrays)} arrays)")
+        np.savez_compressed(folder / f"{name}.npz", **arrays, **{PLATFORM_KEY: np.array(json.dumps(platform()))})
+        print(f"recorded {folder / name}.npz ({len(arrays)} arrays)")
 
 
 if __name__ == "__main__":
-    record()
+    import sys
+
+    record(Path(sys.argv[1]) if len(sys.argv) > 1 else GOLDEN)

@@ -1,16 +1,17 @@
 """Golden training runs: a fixed-seed short ``train`` of SAC, and of SAC with scripted demonstrations, reduced to
-the SHA-256 of every network parameter, of the observation statistics and of the evaluation curves.
+the SHA-256 of every network parameter, of the observation statistics and of the evaluation curves, and to
+their norms, for platforms that round differently.
 
-``tests/test_golden_training.py`` reruns them and compares bit for bit on the versions they were recorded
-with (training is deterministic on one torch thread): a refactoring of the learning side must not move a
-single weight.  A change meant to alter training re-records them (``python tests/golden_training.py``) and
-says so.
+``tests/test_golden_training.py`` reruns them and compares the digests bit for bit on the platform they were
+recorded on (:mod:`dlrhit_gym.fingerprint`; training is deterministic on one torch thread): a refactoring of the
+learning side must not move a single weight.  Elsewhere training is chaotic (another CPU's float32 rounding
+grows to 1e-2 of some weights within the 128 updates) and it compares statistics: each network's norm.  A
+change meant to alter training re-records them (``python tests/golden_training.py``) and says so.
 """
 
 from __future__ import annotations
 
 import hashlib
-import importlib.metadata as md
 import io
 import json
 import tempfile
@@ -25,9 +26,10 @@ DEMOS = {"warm_start_steps": 50, "critic_warmup_steps": 96}  # the actor's own S
 RUN = {"steps": 192, "seed": 3, "eval_every": 64, "eval_episodes": 1, "progress_bar": False, "algo_kwargs": SMOKE}
 
 
-def versions() -> dict[str, str]:
-    names = ("mujoco", "numpy", "numba", "torch", "stable-baselines3", "gymnasium")
-    return {n: md.version(n) for n in names}
+def platform() -> dict:
+    from dlrhit_gym.fingerprint import fingerprint
+
+    return fingerprint(with_rl=True)
 
 
 def _digest(a) -> str:
@@ -35,26 +37,32 @@ def _digest(a) -> str:
     return hashlib.sha256(str(a.dtype).encode() + str(a.shape).encode() + a.tobytes()).hexdigest()
 
 
-def fingerprint(out: Path) -> dict[str, str]:
-    """SHA-256 of each tensor of model.zip's policy (actor, critics, targets), of the observation statistics and
-    of evaluations.npz."""
+def arrays(out: Path) -> dict[str, np.ndarray]:
+    """Each tensor of model.zip's policy (actor, critics, targets), the observation statistics and
+    evaluations.npz's arrays, by name."""
     import torch
 
-    prints = {}
     with zipfile.ZipFile(out / "model.zip") as z:
         state = torch.load(io.BytesIO(z.read("policy.pth")), map_location="cpu", weights_only=True)
-    for k, v in sorted(state.items()):
-        prints[f"policy/{k}"] = _digest(v.numpy())
+    found = {f"policy/{k}": v.numpy() for k, v in sorted(state.items())}
     if (out / "vecnormalize.pkl").exists():
         import pickle
 
         with open(out / "vecnormalize.pkl", "rb") as f:
             vn = pickle.load(f)
-        prints["obs_rms/mean"], prints["obs_rms/var"] = _digest(vn.obs_rms.mean), _digest(vn.obs_rms.var)
+        found["obs_rms/mean"], found["obs_rms/var"] = vn.obs_rms.mean, vn.obs_rms.var
     ev = np.load(out / "evaluations.npz")
-    for k in sorted(ev.files):
-        prints[f"evaluations/{k}"] = _digest(ev[k])
-    return prints
+    found.update({f"evaluations/{k}": ev[k] for k in sorted(ev.files)})
+    return found
+
+
+def fingerprint(out: Path) -> dict[str, dict]:
+    """The SHA-256 (``digests``) and the Euclidean norm (``norms``) of every array of :func:`arrays`."""
+    found = {k: np.asarray(v, np.float64).ravel() for k, v in arrays(out).items()}
+    return {
+        "digests": {k: _digest(v) for k, v in arrays(out).items()},
+        "norms": {k: float(np.sqrt(v @ v)) for k, v in found.items()},
+    }
 
 
 def sac(out: Path) -> dict[str, str]:
@@ -80,15 +88,17 @@ def sac_with_demonstrations(out: Path) -> dict[str, str]:
 RUNS = {f.__name__: f for f in (sac, sac_with_demonstrations)}
 
 
-def record() -> None:
+def record(path: Path = GOLDEN) -> None:
     from dlrhit_gym.extras import set_threads
 
     set_threads(1)
     with tempfile.TemporaryDirectory() as tmp:
         runs = {name: run(Path(tmp) / name) for name, run in RUNS.items()}
-    GOLDEN.write_text(json.dumps({"versions": versions(), "runs": runs}, indent=1) + "\n")
-    print(f"recorded {GOLDEN} ({', '.join(runs)})")
+    path.write_text(json.dumps({"platform": platform(), "runs": runs}, indent=1) + "\n")
+    print(f"recorded {path} ({', '.join(runs)})")
 
 
 if __name__ == "__main__":
-    record()
+    import sys
+
+    record(Path(sys.argv[1]) if len(sys.argv) > 1 else GOLDEN)

@@ -9,12 +9,14 @@ from pathlib import Path
 import gymnasium as gym
 import numpy as np
 import pytest
+from reproduction import strict
 
 import dlrhit_gym  # noqa: F401
 from dlrhit_gym.envs import env_class
 from dlrhit_gym.envs.residual import ResidualAction
 from dlrhit_gym.envs.scripted import scripted_policy
 from dlrhit_gym.episodes import run_episode
+from dlrhit_gym.fingerprint import fingerprint
 from dlrhit_gym.tasks import TEST_SEEDS, VALIDATION_SEEDS, env_id, task_env_kwargs
 
 LEVELS = Path(__file__).parents[1] / "benchmarks" / "results" / "levels" / "results.jsonl"
@@ -90,13 +92,15 @@ def test_the_level_table_is_complete_and_reported_on_the_test_range():
 
 @pytest.mark.parametrize("task", CONTACT)
 def test_the_level_table_replays(task):
-    """The first test episodes of the top level replay the recorded scripted outcomes (bit for bit)."""
+    """The first test episodes of the top level replay the recorded scripted outcomes: all of them on the row's
+    platform, all but one elsewhere (another CPU's rounding can tip a marginal episode)."""
     top = env_class(env_id(task)).max_level
     row = next(r for r in _level_rows() if r["task"] == task and r["level"] == top)
     env = gym.make(env_id(task), **task_env_kwargs(task, {"level": top}))
     policy = scripted_policy(env)
     got = [bool(run_episode(env, policy, TEST_SEEDS[k]).success) for k in range(3)]
-    assert got == row["scripted_successes"][:3]
+    same = np.equal(got, row["scripted_successes"][:3])
+    assert same.all() if strict(row.get("platform"), fingerprint()) else same.sum() >= 2, (got, row.get("platform"))
 
 
 def test_the_validation_and_test_ranges_are_disjoint():

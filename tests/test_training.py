@@ -10,6 +10,7 @@ from importlib import resources
 import gymnasium as gym
 import numpy as np
 import pytest
+from reproduction import EPS, strict
 
 from dlrhit_gym.cli import main
 from dlrhit_gym.evaluation import evaluate
@@ -307,13 +308,44 @@ def _shipped():
     return [(t, f) for t in TASKS for f in folders if (root / t / f / "evaluation.json").is_file()]
 
 
+CHAOS_RTOL = 1e-3
+"""An episode whose return moves by more than this (relative) when every action is nudged by one ulp is
+chaotic: another platform's rounding, of the same size, gives it another trajectory."""
+NUDGE_FACTOR = 100
+"""Another platform's return may differ from the recorded one by this many times what the one-ulp nudge of
+every action moves it: both are a rounding-size perturbation at every step (torch's float32 kernels round
+an action by an ulp or two; numpy's dot products an observation by one float64 ulp), the factor covers the
+few ulps and the different places."""
+
+
+def _evaluate_again(argv: list[str], capsys) -> dict:
+    assert main(argv[1:]) == 0
+    return json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+
+
+def _binomial_interval(n: int, p: float, alpha: float = 1e-3) -> tuple[int, int]:
+    """The successes out of ``n`` episodes of rate ``p`` outside which a count falls with probability ≤ alpha."""
+    from math import comb
+
+    pmf = [comb(n, k) * p**k * (1 - p) ** (n - k) for k in range(n + 1)]
+    lo = next(k for k in range(n + 1) if sum(pmf[: k + 1]) > alpha / 2)
+    hi = next(k for k in range(n, -1, -1) if sum(pmf[k:]) > alpha / 2)
+    return lo, hi
+
+
 @pytest.mark.rl
 @pytest.mark.parametrize(("task", "folder"), _shipped())
-def test_shipped_baseline_reproduces_its_recorded_evaluation(task, folder, capsys):
+def test_shipped_baseline_reproduces_its_recorded_evaluation(task, folder, capsys, monkeypatch):
     """``agents/<task>/[level-<L>/]evaluation.json`` is what its recorded command prints: the same keys,
     aggregates that are those of its per-episode records, and, run again on its first 10 episodes, the same
-    episodes (bit for bit on the recorded versions, since evaluation is deterministic; elsewhere the same
-    successes but one)."""
+    episodes.  Bit for bit on the recording's platform (evaluation is deterministic); on other versions the same
+    successes but one.  On another CPU with the same versions each episode is run a second time with every
+    action nudged by one ulp: where that moves the return by less than :data:`CHAOS_RTOL`, the episode must give
+    the recorded success and a return within :data:`NUDGE_FACTOR` times the nudge's effect; the chaotic rest must
+    give a success count within the binomial interval of the recorded rate."""
+    from dlrhit_gym import evaluation as evaluation_module
+    from dlrhit_gym.fingerprint import differences, fingerprint
+
     recorded = json.loads((resources.files("dlrhit_gym.agents") / task / folder / "evaluation.json").read_text())
     assert recorded["env_kwargs"].get("level", 0) == (int(folder.split("-")[1]) if folder else 0)
     argv = shlex.split(recorded["command"])
@@ -323,13 +355,33 @@ def test_shipped_baseline_reproduces_its_recorded_evaluation(task, folder, capsy
     assert recorded["success_rate"] == np.mean(recorded["episode_successes"])
     assert recorded["mean_return"] == pytest.approx(np.mean(recorded["episode_returns"]), rel=1e-12)
     argv[argv.index("--episodes") + 1] = str(n)
-    assert main(argv[1:]) == 0
-    got = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    got = _evaluate_again(argv, capsys)
     assert sorted(got) == sorted(recorded)
     assert got["env_kwargs"] == recorded["env_kwargs"] and got["seeds"][0] == recorded["seeds"][0]
-    if got["versions"] == recorded["versions"]:
-        assert got["episode_returns"] == recorded["episode_returns"][:n]
-        assert got["episode_successes"] == recorded["episode_successes"][:n]
-    else:  # another build's rounding can flip a marginal episode
-        same = np.equal(got["episode_successes"], recorded["episode_successes"][:n])
-        assert same.sum() >= n - 1, (recorded["versions"], got["versions"])
+    want_r, want_s = np.array(recorded["episode_returns"][:n]), np.array(recorded["episode_successes"][:n])
+    was, here = recorded.get("platform"), fingerprint(with_rl=True)
+    if strict(was, here):
+        assert got["episode_returns"] == list(want_r) and got["episode_successes"] == list(want_s)
+        return
+    if (was or {}).get("versions") != here["versions"]:  # another build: its fixes as well as its rounding
+        assert np.equal(got["episode_successes"], want_s).sum() >= n - 1, differences(was, here)
+        return
+    make_actor = evaluation_module.make_actor
+
+    def nudged(*args, **kwargs):
+        actor = make_actor(*args, **kwargs)
+        act = actor._act
+        actor._act = lambda obs: (lambda a: np.nextafter(a, np.inf, dtype=a.dtype))(np.asarray(act(obs)))
+        return actor
+
+    monkeypatch.setattr(evaluation_module, "make_actor", nudged)
+    moved = np.abs(np.array(_evaluate_again(argv, capsys)["episode_returns"]) - got["episode_returns"])
+    r, s = np.array(got["episode_returns"]), np.array(got["episode_successes"])
+    calm = moved <= CHAOS_RTOL * np.abs(r)
+    where = differences(was, here)
+    tol = NUDGE_FACTOR * moved + 64 * EPS * np.abs(r)
+    assert np.all(np.isfinite(r)), where
+    assert np.all(np.abs(r - want_r)[calm] <= tol[calm]), (r[calm], want_r[calm], tol[calm], where)
+    assert np.array_equal(s[calm], want_s[calm]), where
+    lo, hi = _binomial_interval(int((~calm).sum()), recorded["success_rate"])
+    assert lo <= s[~calm].sum() <= hi, (s[~calm], recorded["success_rate"], where)
