@@ -9,7 +9,7 @@ For FingerPress, FingerSlide, HandGrasp and HandTurn, at every level (``gym.make
   and firmer drag).  Each grid point plays
   ``--search-episodes`` episodes of the validation range; the best one plays the test episodes.
 
-Both report on the test range (``dlrhit_gym.tasks.TEST_SEEDS``), which chose nothing.  Resumable: each
+Both report on the test range (``dlrhit_gym.rl.tasks.TEST_SEEDS``), which chose nothing.  Resumable: each
 finished row is appended to ``results.jsonl``; ``table.md`` and ``levels.png`` are rewritten after every row.
 
     python benchmarks/levels.py [--episodes 100] [--search-episodes 20] [--out benchmarks/results/levels]
@@ -29,9 +29,9 @@ import numpy as np
 
 import dlrhit_gym  # noqa: F401
 from dlrhit_gym.envs import env_class
+from dlrhit_gym.envs.episodes import run_episode
 from dlrhit_gym.envs.scripted import scripted_policy
-from dlrhit_gym.episodes import run_episode
-from dlrhit_gym.tasks import TEST_SEEDS, VALIDATION_SEEDS, env_id, task_env_kwargs
+from dlrhit_gym.rl.tasks import TEST_SEEDS, VALIDATION_SEEDS, env_id, task_env_kwargs
 
 GRID = {
     "FingerPress": {"touch_depth": (1.0, 0.6, 0.3), "gain": (0.5, 0.2, 0.1)},

@@ -15,8 +15,8 @@ import argparse
 import json
 from pathlib import Path
 
-from dlrhit_gym.evaluation import evaluate
-from dlrhit_gym.tasks import TASKS, shipped_levels
+from dlrhit_gym.rl.evaluation import evaluate
+from dlrhit_gym.rl.tasks import TASKS, shipped_levels
 
 SETTINGS = {"default": {}, "randomize=True": {"randomize": True}}
 ACTORS = ("scripted", "baseline")

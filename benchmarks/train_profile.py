@@ -24,7 +24,7 @@ from pathlib import Path
 
 # (label, file suffix, function name): cumulative time of each, summed over matching entries
 PARTS = {
-    "hand (the compiled 5 kHz kernel and its call)": [("dlrhit_gym/hand.py", "_advance")],
+    "hand (the compiled 5 kHz kernel and its call)": [("dlrhit_gym/sim/hand.py", "_advance")],
     "env step (DLRHitEnv.step, kernel included)": [("dlrhit_gym/envs/base.py", "step")],
     "vec env step (Gymnasium + SB3 wrappers, env included)": [
         ("stable_baselines3/common/vec_env/base_vec_env.py", "step")
@@ -51,7 +51,7 @@ the parameters that SB3 gets from torch on the CPU when nothing is said (the def
 
 
 def _train(task: str, steps: int, n_envs: int, gradient_steps: int, out: Path, adam: str) -> Path:
-    from dlrhit_gym.training import load_config, train
+    from dlrhit_gym.rl.training import load_config, train
 
     algo_kwargs = {"gradient_steps": gradient_steps, "learning_starts": 500}
     if adam == "loop":

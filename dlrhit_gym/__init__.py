@@ -2,17 +2,19 @@
 
 import os
 import sys
+from importlib.metadata import PackageNotFoundError, version
 
 if sys.platform.startswith("linux") and not os.environ.get("DISPLAY") and "MUJOCO_GL" not in os.environ:
     os.environ["MUJOCO_GL"] = "egl"  # headless: offscreen rendering without a display (before mujoco loads)
 
-from . import (
-    _numba_cache,  # noqa: F401  (first: compiled kernels cache in a user dir, not in the install)
-    envs,  # noqa: F401  (registers the Gymnasium tasks)
-)
-from .friction import FrictionParams
-from .hand import Hand
-from .params import FINGERS, HandParams
+from . import envs  # noqa: F401  (registers the Gymnasium tasks)
+from .sim.friction import FrictionParams
+from .sim.hand import Hand
+from .sim.params import FINGERS, HandParams
 
 __all__ = ["FINGERS", "FrictionParams", "Hand", "HandParams"]
-__version__ = "0.1.0"
+
+try:
+    __version__ = version("dlrhit-gym")  # one source: pyproject.toml's version, as installed
+except PackageNotFoundError:  # the sources on sys.path without an install
+    __version__ = "0+unknown"

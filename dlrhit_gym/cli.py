@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .tasks import ALGOS, TASKS, task_name
+from .rl.tasks import ALGOS, TASKS, task_name
 
 TASK_HELP = f"{', '.join(TASKS)}, or its Gymnasium id DLRHit/<task>-v0 (dlrhit_gym:DLRHit/<task>-v0 too)"
 
@@ -106,7 +106,7 @@ def _add_env_kwargs(p: argparse.ArgumentParser) -> None:
 
 def _env_kwargs(args: argparse.Namespace) -> dict:
     """``--env-kwargs`` as a dict, each name checked against the task's env (ValueError listing the accepted)."""
-    from .tasks import check_env_kwargs
+    from .rl.tasks import check_env_kwargs
 
     kwargs = dict(args.env_kwargs)
     if args.level is not None:
@@ -387,7 +387,7 @@ def main(argv: list[str] | None = None) -> int:
     except ValueError as e:
         sub.error(str(e))
     except ImportError as e:
-        from .extras import MissingDependency
+        from .rl.extras import MissingDependency
 
         if not isinstance(e, MissingDependency):
             raise
@@ -404,13 +404,13 @@ def _run(args: argparse.Namespace) -> int:
 
 
 def _reproduce(args: argparse.Namespace) -> None:
-    from .experiments import reproduce
+    from .paper.experiments import reproduce
 
     reproduce(args.out, seed=args.seed)
 
 
 def _identify(args: argparse.Namespace) -> None:
-    from .experiments import identify_cli
+    from .paper.experiments import identify_cli
 
     identify_cli(args.fingers, duration=args.duration, seed=args.seed, as_json=args.json, out=args.out)
 
@@ -434,13 +434,13 @@ def _train(args: argparse.Namespace) -> None:
         "algo_kwargs": None if args.gradient_steps is None else {"gradient_steps": args.gradient_steps},
     }
     if args.seeds:
-        from .seeds import format_seed_statistics, train_seeds
+        from .rl.seeds import format_seed_statistics, train_seeds
 
         root = args.out or Path("runs")
         result = train_seeds(args.task, args.seeds, args.algo, root, args.workers, args.ray, **recipe)
         print(format_seed_statistics(result))
     else:
-        from .training import format_training_summary, train, training_summary
+        from .rl.training import format_training_summary, train, training_summary
 
         kw = {"seed": args.seed, "out": args.out, "progress_bar": not args.no_progress, "verbose": True}
         out = train(args.task, args.algo, **recipe, **kw)
@@ -448,7 +448,7 @@ def _train(args: argparse.Namespace) -> None:
 
 
 def _collect(args: argparse.Namespace) -> None:
-    from .datasets import collect
+    from .rl.datasets import collect
 
     d = collect(args.task, args.policy, args.episodes, args.seed, args.out, not args.no_progress, _env_kwargs(args))
     success = np.mean([ep.infos["is_success"][-1] for ep in d.iterate_episodes()])
@@ -459,7 +459,7 @@ def _collect(args: argparse.Namespace) -> None:
 
 
 def _evaluate(args: argparse.Namespace) -> None:
-    from .evaluation import evaluate, print_evaluation
+    from .rl.evaluation import evaluate, print_evaluation
 
     who = {"policy": args.policy, "baseline": args.baseline, "scripted": args.scripted}
     kwargs = {"episodes": args.episodes, "seed": args.seed, "video": args.video, "threads": args.threads}
@@ -467,7 +467,7 @@ def _evaluate(args: argparse.Namespace) -> None:
 
 
 def _cache(args: argparse.Namespace) -> None:
-    from ._numba_cache import cache_locations, clear_cache
+    from .sim._numba_cache import cache_locations, clear_cache
 
     for where in cache_locations():
         print(where)

@@ -59,7 +59,7 @@ def fingerprint(out: Path) -> dict[str, str]:
 
 def sac(out: Path) -> dict[str, str]:
     """SAC on FingerPress (the tallies scaled by their bounds, observations standardised)."""
-    from dlrhit_gym.training import train
+    from dlrhit_gym.rl.training import train
 
     return fingerprint(train("FingerPress", "sac", out=out, command="golden", **RUN))
 
@@ -68,7 +68,7 @@ def sac_with_demonstrations(out: Path) -> dict[str, str]:
     """SAC with 2 noisy scripted demonstrations of FingerPress: warm start, cloning-only actor, then SAC's own."""
     from unittest import mock
 
-    import dlrhit_gym.training as training
+    import dlrhit_gym.rl.training as training
 
     cfg = training.load_config("FingerPress")
     cfg["demos"].update(DEMOS)
@@ -81,7 +81,7 @@ RUNS = {f.__name__: f for f in (sac, sac_with_demonstrations)}
 
 
 def record() -> None:
-    from dlrhit_gym.extras import set_threads
+    from dlrhit_gym.rl.extras import set_threads
 
     set_threads(1)
     with tempfile.TemporaryDirectory() as tmp:

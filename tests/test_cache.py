@@ -10,13 +10,14 @@ import os
 import pkgutil
 import subprocess
 import sys
+import warnings
 from pathlib import Path
 
 import pytest
 
 import dlrhit_gym
-from dlrhit_gym import _numba_cache
 from dlrhit_gym.cli import main
+from dlrhit_gym.sim import _numba_cache
 
 PACKAGE = Path(dlrhit_gym.__file__).resolve().parent
 OPTIONAL = {"stable_baselines3", "torch", "minari", "ray", "imageio", "tensorboard"}  # the extras' packages
@@ -27,7 +28,9 @@ def _cached_dispatchers():
     found = []
     for info in pkgutil.walk_packages(dlrhit_gym.__path__, "dlrhit_gym."):
         try:
-            module = importlib.import_module(info.name)
+            with warnings.catch_warnings():  # the deprecated 0.1.0 paths are the new modules again
+                warnings.simplefilter("ignore", DeprecationWarning)
+                module = importlib.import_module(info.name)
         except ModuleNotFoundError as e:  # a module of an optional extra (SB3's callbacks, ...): no kernels
             if e.name.split(".")[0] not in OPTIONAL:
                 raise
@@ -50,7 +53,7 @@ def test_no_compiled_kernel_is_cached_beside_the_sources():
 
 
 def _cache_path_in_subprocess(env: dict) -> Path:
-    code = "import dlrhit_gym._kernel as k; print(k.run_ticks._cache._cache_path)"
+    code = "import dlrhit_gym.sim._kernel as k; print(k.run_ticks._cache._cache_path)"
     out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True)
     return Path(out.stdout.strip().splitlines()[-1])
 
@@ -75,7 +78,7 @@ def test_an_unwritable_cache_dir_falls_back_to_the_temporary_directory(tmp_path,
         ro = tmp_path / "ro"
         ro.mkdir(mode=0o500)
         monkeypatch.setenv("DLRHIT_GYM_CACHE_DIR", str(ro / "cache"))
-    from dlrhit_gym import _kernel
+    from dlrhit_gym.sim import _kernel
 
     locator = _numba_cache.PackageCacheLocator.from_function(_kernel.run_ticks.py_func, _kernel.__file__)
     assert locator is not None

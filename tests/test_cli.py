@@ -214,7 +214,7 @@ def _json_line(capsys) -> dict:
 def test_evaluate_under_env_kwargs_uses_and_records_them(capsys):
     """`--env-kwargs` reaches gym.make (the episodes are those of the API with the same kwargs, and differ from
     the default's), the JSON records the kwargs and a command that reproduces them, and bare words are strings."""
-    from dlrhit_gym.evaluation import evaluate
+    from dlrhit_gym.rl.evaluation import evaluate
 
     argv = ["evaluate", "FingerPress", "--scripted", "--episodes", "2", "--seed", "7", "--json"]
     kwargs = ["randomize=True", "force_range=(2.0, 2.5)", "impedance_mode=variable_kp"]

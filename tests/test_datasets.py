@@ -7,8 +7,8 @@ import pytest
 
 minari = pytest.importorskip("minari", reason="needs the data extra (minari)")
 
-from dlrhit_gym.datasets import collect, dataset_id, datasets_root  # noqa: E402
-from dlrhit_gym.evaluation import evaluate  # noqa: E402
+from dlrhit_gym.rl.datasets import collect, dataset_id, datasets_root  # noqa: E402
+from dlrhit_gym.rl.evaluation import evaluate  # noqa: E402
 
 
 def test_dataset_ids_follow_the_minari_convention():

@@ -9,8 +9,8 @@ import json
 import numpy as np
 import pytest
 
-from dlrhit_gym.tasks import NORMALIZATION_FILE, load_config
-from dlrhit_gym.training import train
+from dlrhit_gym.rl.tasks import NORMALIZATION_FILE, load_config
+from dlrhit_gym.rl.training import train
 
 pytestmark = pytest.mark.rl
 
@@ -18,8 +18,8 @@ SMOKE = {"learning_starts": 64, "batch_size": 32, "buffer_size": 2000}
 
 
 def test_scripted_demonstrations_are_the_scripted_episodes():
-    from dlrhit_gym.demos import scripted_demonstrations
-    from dlrhit_gym.evaluation import evaluate
+    from dlrhit_gym.rl.demos import scripted_demonstrations
+    from dlrhit_gym.rl.evaluation import evaluate
 
     kwargs = load_config("FingerPress").get("env", {})
     demos = scripted_demonstrations("FingerPress", episodes=2, seed=3, env_kwargs=kwargs)
@@ -37,7 +37,7 @@ def test_the_config_sets_the_scripted_controller_that_records_them():
     """HandReach's ``[demos.scripted]`` table puts x_d onto the goal at once (``move_steps = 1``): the recorded
     action is then the same at every step, a function of the goal alone.  A setting the controller lacks is
     refused."""
-    from dlrhit_gym.demos import scripted_demonstrations
+    from dlrhit_gym.rl.demos import scripted_demonstrations
 
     cfg = load_config("HandReach")
     assert cfg["demos"]["scripted"] == {"move_steps": 1}
@@ -53,7 +53,7 @@ def test_the_config_sets_the_scripted_controller_that_records_them():
 def test_every_batch_holds_the_demonstration_share():
     import gymnasium as gym
 
-    from dlrhit_gym.demos import Demonstrations, DemoReplayBuffer
+    from dlrhit_gym.rl.demos import Demonstrations, DemoReplayBuffer
 
     space = gym.spaces.Box(-np.inf, np.inf, (4,), np.float32)
     actions = gym.spaces.Box(-1.0, 1.0, (2,), np.float32)
@@ -83,8 +83,8 @@ def test_injected_noise_is_executed_and_the_scripted_actions_are_the_labels():
     import gymnasium as gym
 
     import dlrhit_gym.envs  # noqa: F401
-    from dlrhit_gym.demos import scripted_demonstrations
     from dlrhit_gym.envs.scripted import scripted_policy
+    from dlrhit_gym.rl.demos import scripted_demonstrations
 
     kwargs = load_config("FingerPress").get("env", {})
     sigma, steps = 0.05, 75
@@ -111,7 +111,7 @@ def test_injected_noise_is_executed_and_the_scripted_actions_are_the_labels():
 def test_the_actor_is_cloned_to_the_labels_the_critics_learn_the_executed_actions():
     import gymnasium as gym
 
-    from dlrhit_gym.demos import Demonstrations, DemoReplayBuffer
+    from dlrhit_gym.rl.demos import Demonstrations, DemoReplayBuffer
 
     space = gym.spaces.Box(-np.inf, np.inf, (4,), np.float32)
     actions = gym.spaces.Box(-1.0, 1.0, (2,), np.float32)
@@ -167,7 +167,7 @@ def _assert_saved_without_demonstrations(out, buffer: type) -> None:
 def test_the_demos_train_table_sets_the_run_with_demonstrations(tmp_path, monkeypatch):
     """``[demos.train]`` overrides ``[train]`` (steps, evaluations) for runs with demonstrations only; a key it
     may not set is refused, naming the accepted ones."""
-    import dlrhit_gym.training as training
+    import dlrhit_gym.rl.training as training
 
     cfg = load_config("FingerPress")
     cfg["demos"]["train"] = {"steps": 240, "eval_every": 48, "eval_episodes": 1}
@@ -190,8 +190,8 @@ def test_demonstrations_need_sac(tmp_path):
 def test_goal_conditioned_demonstrations_sit_beside_hindsight_replay(tmp_path):
     """HandReach (Dict observations, SAC + HER): the demonstrations keep their share of every batch beside the
     relabelled own transitions, and the warm start fits the actor to them."""
-    from dlrhit_gym.demos import DemoHerReplayBuffer, Demonstrations
-    from dlrhit_gym.training import make_vec_env
+    from dlrhit_gym.rl.demos import DemoHerReplayBuffer, Demonstrations
+    from dlrhit_gym.rl.training import make_vec_env
 
     out = _train_with_demonstrations("HandReach", tmp_path / "run", 1)
     demo = json.loads((out / "summary.json").read_text())["demonstrations"]
@@ -237,7 +237,7 @@ def test_the_cloning_term_pulls_the_actor_toward_the_demonstrations_until_anneal
     import torch as th
 
     import dlrhit_gym.envs  # noqa: F401
-    from dlrhit_gym.demos import _demo_action_loss, add_behaviour_cloning
+    from dlrhit_gym.rl.demos import _demo_action_loss, add_behaviour_cloning
 
     demos, model = _press_sac_with_demonstrations()
     add_behaviour_cloning(model, weight=1.0, anneal_steps=100, batch_size=32)
@@ -275,7 +275,7 @@ def test_the_cloning_term_grows_with_the_critics_scale():
     import torch as th
 
     import dlrhit_gym.envs  # noqa: F401
-    from dlrhit_gym.demos import add_behaviour_cloning
+    from dlrhit_gym.rl.demos import add_behaviour_cloning
 
     grads = {}
     for q in (0.5, 40.0):
@@ -297,7 +297,7 @@ def test_during_the_critic_warm_up_the_actor_learns_from_the_cloning_term_alone(
     import torch as th
 
     import dlrhit_gym.envs  # noqa: F401
-    from dlrhit_gym.demos import add_behaviour_cloning
+    from dlrhit_gym.rl.demos import add_behaviour_cloning
 
     def gradient(num_timesteps: int, sac_gradient: float) -> th.Tensor:
         demos, model = _press_sac_with_demonstrations()
@@ -328,8 +328,8 @@ def test_frozen_observation_statistics_stay_the_demonstrations(tmp_path, monkeyp
     agent's steps enter the statistics."""
     import pickle
 
-    import dlrhit_gym.training as training
-    from dlrhit_gym.demos import scripted_demonstrations
+    import dlrhit_gym.rl.training as training
+    from dlrhit_gym.rl.demos import scripted_demonstrations
 
     cfg = load_config("FingerPress")
     cfg["demos"].update(freeze_normalizer=freeze, critic_warmup_steps=64)
@@ -345,7 +345,7 @@ def test_frozen_observation_statistics_stay_the_demonstrations(tmp_path, monkeyp
     assert summary["action_noise"] == noise
     if freeze:
         assert rms.count == pytest.approx(len(demos) + 1e-4)
-        own = np.ones(rms.mean.size, bool)  # the tallies keep their bounds (dlrhit_gym.normalization)
+        own = np.ones(rms.mean.size, bool)  # the tallies keep their bounds (dlrhit_gym.rl.normalization)
         own[rms.fixed] = False
         np.testing.assert_allclose(rms.mean[own], demos.observations.mean(axis=0)[own], rtol=1e-5, atol=1e-6)
         np.testing.assert_array_equal(rms.mean[rms.fixed], rms.low)
@@ -362,7 +362,7 @@ def _press_sac_with_demonstrations():
     from stable_baselines3 import SAC
 
     import dlrhit_gym.envs  # noqa: F401
-    from dlrhit_gym.demos import DemoReplayBuffer, scripted_demonstrations
+    from dlrhit_gym.rl.demos import DemoReplayBuffer, scripted_demonstrations
 
     kwargs = load_config("FingerPress").get("env", {})
     demos = scripted_demonstrations("FingerPress", episodes=1, seed=0, env_kwargs=kwargs)

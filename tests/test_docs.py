@@ -16,7 +16,7 @@ from urllib.parse import unquote, urlparse
 import numpy as np
 import pytest
 
-from dlrhit_gym.tasks import TASKS
+from dlrhit_gym.rl.tasks import TASKS
 
 ROOT = Path(__file__).resolve().parents[1]
 DOCS = ROOT / "docs"

@@ -21,8 +21,8 @@ try:
 except ImportError:  # without the rl extra: Gymnasium's checker alone
     sb3_check_env = None
 from dlrhit_gym import HandParams
-from dlrhit_gym._kernel import VELOCITY_LIMIT
 from dlrhit_gym.envs import CONTROLS, ENV_IDS, IMPEDANCE_MODES, TARGET_MODES
+from dlrhit_gym.sim._kernel import VELOCITY_LIMIT
 
 TASKS = list(ENV_IDS)
 SHORT = 4  # max_episode_steps for the API tests

@@ -11,9 +11,9 @@ import pytest
 import dlrhit_gym.envs  # noqa: F401
 from dlrhit_gym.envs import RANDOMIZATION
 from dlrhit_gym.envs.scripted import POLICIES, evaluate
-from dlrhit_gym.kinematics import joint_compliance
-from dlrhit_gym.params import COUPLING, DISTAL_MAP
-from dlrhit_gym.workspace import solve_ik
+from dlrhit_gym.sim.kinematics import joint_compliance
+from dlrhit_gym.sim.params import COUPLING, DISTAL_MAP
+from dlrhit_gym.sim.workspace import solve_ik
 
 STATIC_ERROR = 2e-4  # m: the paper's static positioning error bound (< 0.2 mm), which the Hand reproduces
 
@@ -135,8 +135,8 @@ def test_motor_torque_control_drives_the_motors():
 # ---------------------------------------------------------------- sensing
 def _reference_force_estimate(hand):
     """The quasi-static estimate written out in numpy: F = J_θ(q̄)⁻ᵀ (ḡ(θ) − τ_s), q̄ iterated to convergence."""
-    from dlrhit_gym.kinematics import L_INV
-    from dlrhit_gym.params import DISTAL_MAP
+    from dlrhit_gym.sim.kinematics import L_INV
+    from dlrhit_gym.sim.params import DISTAL_MAP
 
     out = []
     for f in range(hand.n):

@@ -1,4 +1,4 @@
-"""Tests of dlrhit_gym.friction: identification (30) on a simulated motor, smoothed sign (36), model (28)."""
+"""Tests of dlrhit_gym.sim.friction: identification (30) on a simulated motor, smoothed sign (36), model (28)."""
 
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ import numba
 import numpy as np
 import pytest
 
-from dlrhit_gym import friction
+from dlrhit_gym.sim import friction
 
 FrictionParams = friction.FrictionParams
 identify = friction.identify

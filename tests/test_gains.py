@@ -14,7 +14,7 @@ import pytest
 from dlrhit_gym.bench import design, gains, report, runners
 from dlrhit_gym.bench.design import NOMINAL, RunConfig
 from dlrhit_gym.bench.protocol import Protocol, measure
-from dlrhit_gym.stability import check_gains
+from dlrhit_gym.sim.stability import check_gains
 
 REQUIRED = ("stiffness", "damping_ratio", "static_error_mm", "settling_time_s", "overshoot", "peak_force_n")
 OTHERS = (

@@ -19,7 +19,7 @@ def test_golden_training_run_is_reproduced_bit_for_bit(name, tmp_path):
     recorded = json.loads(GOLDEN.read_text())
     if recorded["versions"] != versions():
         pytest.skip(f"recorded with {recorded['versions']}, here {versions()}: another build's rounding")
-    from dlrhit_gym.extras import set_threads
+    from dlrhit_gym.rl.extras import set_threads
 
     set_threads(1)
     now = RUNS[name](tmp_path / name)

@@ -9,11 +9,11 @@ import numpy as np
 import pytest
 
 from dlrhit_gym import Hand, HandParams
-from dlrhit_gym.contacts import contact_forces
-from dlrhit_gym.experiments import felt_stiffness, press_into_wall, series_stiffness_force
-from dlrhit_gym.hand import SimulationUnstable
-from dlrhit_gym.kinematics import L_INV, joint_compliance
-from dlrhit_gym.params import COUPLING, DISTAL_MAP
+from dlrhit_gym.paper.experiments import felt_stiffness, press_into_wall, series_stiffness_force
+from dlrhit_gym.sim.contacts import contact_forces
+from dlrhit_gym.sim.hand import SimulationUnstable
+from dlrhit_gym.sim.kinematics import L_INV, joint_compliance
+from dlrhit_gym.sim.params import COUPLING, DISTAL_MAP
 
 
 # ---------------------------------------------------------------- bad input
@@ -202,7 +202,7 @@ def test_damping_designed_at_1_khz_follows_the_per_tick_design():
 
 
 def test_noise_drawn_in_blocks_is_the_noise_of_one_draw_per_run():
-    from dlrhit_gym.sensors import TorqueNoise
+    from dlrhit_gym.sim.sensors import TorqueNoise
 
     noise = TorqueNoise(np.random.default_rng(5), 6)
     blocks = [noise.take(n, 2e-3) for n in (3, 40000, 1, 250)]
@@ -367,7 +367,7 @@ def test_felt_stiffness_equals_the_command_with_motor_friction():
 
 
 def test_stiffness_compensation_is_clamped_where_the_springs_cannot_follow():
-    from dlrhit_gym.stability import StabilityWarning
+    from dlrhit_gym.sim.stability import StabilityWarning
 
     hand = Hand(scene="free", fingers=("index",), seed=0, stiffness_compensation=True)
     with warnings.catch_warnings(record=True) as caught:
@@ -403,7 +403,7 @@ def test_reset_reading_of_the_torque_sensors_is_the_plant_spring_torque():
 
 
 def test_the_kernel_loads_the_mujoco_library_of_the_running_bindings():
-    from dlrhit_gym._kernel import mujoco_library
+    from dlrhit_gym.sim._kernel import mujoco_library
 
     files = ["README.dylib", "__init__.py", "libmujoco.so.4.0.1", "libmujoco.so.4.1.0", "_structs.so"]
     assert mujoco_library(files, "4.1.0") == "libmujoco.so.4.1.0"  # not the stale 4.0.1, not README.dylib
@@ -415,7 +415,7 @@ def test_the_kernel_loads_the_mujoco_library_of_the_running_bindings():
 def test_commands_of_any_memory_layout_run_the_one_compiled_kernel():
     """Hand calls its compiled kernel without numba's type dispatch, so every command it passes must keep its
     type: Fortran-ordered or broadcast inputs become C-contiguous float arrays and give the same run."""
-    from dlrhit_gym import _kernel
+    from dlrhit_gym.sim import _kernel
 
     tips, compiled = {}, []
     for order in ("C", "F"):
@@ -452,7 +452,7 @@ def test_compiled_functions_take_few_named_arguments():
         for name, obj in vars(module).items():
             if isinstance(obj, CPUDispatcher) and obj.py_func.__module__ == mod.name:
                 found[f"{mod.name}.{name}"] = len(inspect.signature(obj.py_func).parameters)
-    assert "dlrhit_gym._kernel.run_ticks" in found and "dlrhit_gym.force_estimate.force_estimates" in found
+    assert "dlrhit_gym.sim._kernel.run_ticks" in found and "dlrhit_gym.sim.force_estimate.force_estimates" in found
     assert {k: v for k, v in found.items() if v > 12} == {}
 
 
@@ -494,7 +494,7 @@ def test_a_run_pauses_mujocos_profiler_clock_and_puts_it_back():
 
     import mujoco
 
-    from dlrhit_gym._kernel import PROFILER_CLOCK
+    from dlrhit_gym.sim._kernel import PROFILER_CLOCK
 
     calls = []
     previous = mujoco.get_mjcb_time()

@@ -9,9 +9,9 @@ import numpy as np
 import pytest
 
 import dlrhit_gym  # noqa: F401
+from dlrhit_gym.envs.episodes import run_episode
 from dlrhit_gym.envs.hand_turn import ENCODER_COUNTS, HandTurnEnv
 from dlrhit_gym.envs.scripted import scripted_policy
-from dlrhit_gym.episodes import run_episode
 
 
 def _env(**kw) -> HandTurnEnv:
@@ -127,7 +127,7 @@ def test_the_shipped_agent_climbs_from_the_scripted_gait_and_meets_its_target():
     import json
     from pathlib import Path
 
-    from dlrhit_gym.tasks import TEST_SEEDS
+    from dlrhit_gym.rl.tasks import TEST_SEEDS
 
     folder = Path(__file__).parents[1] / "agents" / "HandTurn"
     curve = np.genfromtxt(folder / "learning_curve.csv", delimiter=",", names=True)

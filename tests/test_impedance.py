@@ -10,9 +10,9 @@ import pytest
 import scipy.linalg
 
 from dlrhit_gym import Hand, HandParams
-from dlrhit_gym.impedance import cartesian_inertia, double_diagonalization, symmetric_eig3, torque_loop
-from dlrhit_gym.kinematics import L_INV
-from dlrhit_gym.params import COUPLING, DISTAL_MAP
+from dlrhit_gym.sim.impedance import cartesian_inertia, double_diagonalization, symmetric_eig3, torque_loop
+from dlrhit_gym.sim.kinematics import L_INV
+from dlrhit_gym.sim.params import COUPLING, DISTAL_MAP
 
 
 def _random_spd(rng, scale):

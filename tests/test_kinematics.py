@@ -6,9 +6,9 @@ import mujoco
 import numpy as np
 import pytest
 
-from dlrhit_gym.kinematics import L_INV, FingerChains, joint_compliance
-from dlrhit_gym.model import HandIndex, load_model
-from dlrhit_gym.params import COUPLING, DISTAL_MAP, FINGERS, HandParams
+from dlrhit_gym.sim.kinematics import L_INV, FingerChains, joint_compliance
+from dlrhit_gym.sim.model import HandIndex, load_model
+from dlrhit_gym.sim.params import COUPLING, DISTAL_MAP, FINGERS, HandParams
 
 
 @pytest.fixture(scope="module")

@@ -1,19 +1,39 @@
-"""The package's layout: no import circle anywhere in ``dlrhit_gym`` (imports inside functions count: they hide
-a circle, they do not remove it), and no function of the learning side longer than 60 lines."""
+"""The package's layout: its wings import one way only, from the top down (``cli`` → ``bench`` → ``rl`` →
+``envs`` / ``paper`` → ``sim``), no import circle anywhere in ``dlrhit_gym`` (imports inside functions count: they
+hide a circle, they do not remove it), no module over 600 lines, and no function of the learning side longer
+than 60 lines."""
 
 from __future__ import annotations
 
 import ast
+import subprocess
+import sys
+import warnings
 from pathlib import Path
+
+import pytest
 
 import dlrhit_gym
 
 PACKAGE = Path(dlrhit_gym.__file__).resolve().parent
-LEARNING = (
-    "tasks", "extras", "episodes", "policies", "video", "evaluation", "datasets", "demos", "training", "callbacks",
-    "curves", "seeds", "normalization", "zoo", "cli",
-)  # fmt: skip
+RANKS = {
+    "shared": 0,  # figures.py: the plotting helper of paper, rl and bench; imports nothing of the package
+    "sim": 1,  # the simulated hand and its 5 kHz controller
+    "envs": 2,  # the Gymnasium envs (and episodes)
+    "paper": 2,  # the paper's experiments: beside the envs, neither imports the other
+    "rl": 3,  # training, evaluation, demonstrations, datasets
+    "bench": 4,  # the benchmarks behind `dlrhit-gym bench`
+    "cli": 5,  # the command line
+    "face": 6,  # dlrhit_gym/__init__.py: `import dlrhit_gym`, `from dlrhit_gym import Hand`
+    "compat": 7,  # the deprecated paths of 0.1.0 (nothing of the package may import them)
+}
+"""A module may import the modules of its own wing and of wings of a lower rank, nothing else."""
+SHIMS = {"hand": "sim", "training": "rl", "evaluation": "rl", "tasks": "rl", "normalization": "rl", "episodes": "envs"}
+TOP_LEVEL = {"": "face", "figures": "shared", "cli": "cli", "_moved": "compat", **dict.fromkeys(SHIMS, "compat")}
+"""The wing of each module at the top of ``dlrhit_gym/`` (folders are their own wing)."""
+LEARNING = ("rl", "envs.episodes", "cli")  # modules (or whole wings) whose functions stay under 60 lines
 MAX_FUNCTION_LINES = 60
+MAX_MODULE_LINES = 600
 
 
 def _module(path: Path) -> str:
@@ -39,8 +59,12 @@ def _imports(path: Path, name: str) -> set[str]:
     return found
 
 
+def _files() -> dict[str, Path]:
+    return {_module(p): p for p in PACKAGE.rglob("*.py")}
+
+
 def _graph() -> dict[str, set[str]]:
-    files = {_module(p): p for p in PACKAGE.rglob("*.py")}
+    files = _files()
     graph = {}
     for name, path in files.items():
         targets = {m for m in _imports(path, name) if m in files and m != name}
@@ -87,18 +111,98 @@ def test_the_cycle_finder_finds_a_circle():
 
 def test_no_import_circle_in_the_package():
     graph = _graph()
-    assert {"dlrhit_gym.training", "dlrhit_gym.evaluation", "dlrhit_gym.hand"} <= set(graph)
-    assert "dlrhit_gym.tasks" in graph["dlrhit_gym.evaluation"]  # the graph sees function-level imports too
+    assert {"dlrhit_gym.rl.training", "dlrhit_gym.rl.evaluation", "dlrhit_gym.sim.hand"} <= set(graph)
+    assert "dlrhit_gym.rl.tasks" in graph["dlrhit_gym.rl.evaluation"]  # the graph sees function-level imports too
     assert _cycles(graph) == []
+
+
+def _wing(module: str) -> str:
+    """The wing of ``module`` (a dotted name in the package): its folder, or :data:`TOP_LEVEL`'s entry."""
+    parts = module.split(".")[1:]
+    if len(parts) > 1 or (parts and parts[0] in RANKS and parts[0] not in TOP_LEVEL):
+        return parts[0]
+    return TOP_LEVEL[parts[0] if parts else ""]
+
+
+def _upward(graph: dict[str, set[str]]) -> list[str]:
+    return sorted(
+        f"{a} ({_wing(a)}) imports {b} ({_wing(b)})"
+        for a, targets in graph.items()
+        for b in targets
+        if _wing(a) != _wing(b) and RANKS[_wing(b)] >= RANKS[_wing(a)]
+    )
+
+
+def test_the_wing_check_finds_an_upward_import():
+    assert _upward({"dlrhit_gym.sim.hand": {"dlrhit_gym.envs.base"}}) == [
+        "dlrhit_gym.sim.hand (sim) imports dlrhit_gym.envs.base (envs)"
+    ]
+    assert _upward({"dlrhit_gym.paper.experiments": {"dlrhit_gym.envs"}})  # siblings do not import each other
+    assert _upward({"dlrhit_gym.rl.training": {"dlrhit_gym.training"}})  # nor does anything import a shim
+    assert _upward({"dlrhit_gym.rl.training": {"dlrhit_gym.sim.hand", "dlrhit_gym.figures"}}) == []
+
+
+def test_every_module_has_a_wing_and_no_import_points_up():
+    graph = _graph()
+    unplaced = [m for m in graph if m.count(".") == 1 and m.split(".")[1] not in RANKS | TOP_LEVEL]
+    assert not unplaced, f"assign these top-level modules a wing in TOP_LEVEL: {unplaced}"
+    assert {_wing(m) for m in graph} == set(RANKS)
+    assert _upward(graph) == []
+
+
+def test_no_module_over_600_lines():
+    long = {str(p.relative_to(PACKAGE)): n for p in PACKAGE.rglob("*.py") if (n := len(p.read_text().splitlines()))
+            > MAX_MODULE_LINES}  # fmt: skip
+    assert not long, long
 
 
 def test_no_learning_function_over_60_lines():
     long = []
-    for name in LEARNING:
-        tree = ast.parse((PACKAGE / f"{name}.py").read_text())
-        for node in ast.walk(tree):
+    for name, path in _files().items():
+        if not any(name == f"dlrhit_gym.{m}" or name.startswith(f"dlrhit_gym.{m}.") for m in LEARNING):
+            continue
+        for node in ast.walk(ast.parse(path.read_text())):
             if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
                 n = node.end_lineno - node.lineno + 1
                 if n > MAX_FUNCTION_LINES:
                     long.append(f"{name}.{node.name}: {n} lines")
+    assert "dlrhit_gym.rl.training" in _files()
     assert not long, long
+
+
+@pytest.mark.parametrize(("old", "wing"), sorted(SHIMS.items()))
+def test_an_old_path_is_the_new_module_with_a_deprecation_warning(old, wing):
+    code = (
+        "import importlib, warnings\n"
+        "with warnings.catch_warnings(record=True) as w:\n"
+        "    warnings.simplefilter('always')\n"
+        f"    old = importlib.import_module('dlrhit_gym.{old}')\n"
+        f"new = importlib.import_module('dlrhit_gym.{wing}.{old}')\n"
+        "assert old is new, (old, new)\n"
+        "assert [x.category for x in w] == [DeprecationWarning], [str(x.message) for x in w]\n"
+        f"assert 'dlrhit_gym.{wing}.{old}' in str(w[0].message)\n"
+    )
+    subprocess.run([sys.executable, "-c", code], check=True)
+
+
+def test_the_package_imports_no_old_path():
+    """``import dlrhit_gym`` and making every env warn of no deprecation: the package imports only new paths."""
+    code = (
+        "import warnings\n"
+        "warnings.simplefilter('error', DeprecationWarning)\n"
+        "import gymnasium as gym, dlrhit_gym, dlrhit_gym.cli\n"
+        "from dlrhit_gym.envs import ENV_IDS\n"
+        "for i in ENV_IDS:\n"
+        "    gym.make(i).close()\n"
+        "import sys\n"
+        f"assert not {{'dlrhit_gym.' + m for m in {sorted(SHIMS)!r}}} & set(sys.modules), 'a shim was imported'\n"
+    )
+    subprocess.run([sys.executable, "-c", code], check=True)
+
+
+def test_the_version_is_the_installed_one():
+    from importlib.metadata import version
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert dlrhit_gym.__version__ == version("dlrhit-gym")

@@ -12,10 +12,10 @@ import pytest
 
 import dlrhit_gym  # noqa: F401
 from dlrhit_gym.envs import env_class
+from dlrhit_gym.envs.episodes import run_episode
 from dlrhit_gym.envs.residual import ResidualAction
 from dlrhit_gym.envs.scripted import scripted_policy
-from dlrhit_gym.episodes import run_episode
-from dlrhit_gym.tasks import TEST_SEEDS, VALIDATION_SEEDS, env_id, task_env_kwargs
+from dlrhit_gym.rl.tasks import TEST_SEEDS, VALIDATION_SEEDS, env_id, task_env_kwargs
 
 LEVELS = Path(__file__).parents[1] / "benchmarks" / "results" / "levels" / "results.jsonl"
 CONTACT = ("FingerPress", "FingerSlide", "HandGrasp", "HandTurn")
@@ -156,7 +156,7 @@ def test_a_bad_residual_scale_is_a_value_error(scale):
 
 def _residual_run(out, steps: int, eval_episodes: int, algo: dict, env_kwargs: dict):
     """A short residual SAC run on FingerPress, evaluated at its start and its end."""
-    from dlrhit_gym.training import train
+    from dlrhit_gym.rl.training import train
 
     return train(
         "FingerPress",
@@ -176,7 +176,7 @@ def _residual_run(out, steps: int, eval_episodes: int, algo: dict, env_kwargs: d
 def test_a_residual_run_starts_as_the_scripted_controller_and_evaluates_so(tmp_path):
     """Before its first gradient step a residual run's policy is the scripted controller: its evaluation at
     step 0, and ``dlrhit-gym evaluate`` of its saved model, score what the scripted controller scores."""
-    from dlrhit_gym.evaluation import evaluate
+    from dlrhit_gym.rl.evaluation import evaluate
 
     kw = {"level": 1}
     algo = {"learning_starts": 1000, "batch_size": 32, "buffer_size": 2000}
@@ -215,7 +215,7 @@ def test_level_on_the_command_line_reaches_the_env_and_the_record(capsys):
 @pytest.mark.rl
 def test_a_level_without_a_shipped_agent_is_a_clear_error(capsys):
     from dlrhit_gym.cli import main
-    from dlrhit_gym.tasks import shipped_levels
+    from dlrhit_gym.rl.tasks import shipped_levels
 
     assert 0 in shipped_levels("FingerPress")
     missing = next(k for k in range(3) if k not in shipped_levels("FingerPress"))
@@ -227,7 +227,7 @@ def test_a_level_without_a_shipped_agent_is_a_clear_error(capsys):
 
 @pytest.mark.rl
 def test_residual_runs_refuse_demonstrations_and_ppo(tmp_path):
-    from dlrhit_gym.training import train
+    from dlrhit_gym.rl.training import train
 
     for kw in ({"demos": "scripted"}, {"algo": "ppo"}):
         with pytest.raises(ValueError, match="residual runs train SAC without --demos"):
@@ -302,8 +302,8 @@ def test_a_residual_on_configured_settings_starts_at_that_controller():
 
 @pytest.mark.rl
 def test_a_residual_run_records_its_base_settings_and_evaluation_applies_them(tmp_path):
-    from dlrhit_gym.evaluation import evaluate
-    from dlrhit_gym.training import train
+    from dlrhit_gym.rl.evaluation import evaluate
+    from dlrhit_gym.rl.training import train
 
     kw = {"level": 2}
     algo = {"learning_starts": 1000, "batch_size": 32, "buffer_size": 2000}
@@ -328,7 +328,7 @@ def test_the_critic_warmup_holds_the_actor_at_the_scripted_controller(tmp_path, 
 
     import torch
 
-    import dlrhit_gym.training as training
+    import dlrhit_gym.rl.training as training
 
     cfg = training.load_config("FingerPress")
     cfg["residual"] = {**cfg.get("residual", {}), "critic_warmup_steps": warmup, "initial_std": 0.1}

@@ -9,16 +9,16 @@ import numpy as np
 import pytest
 
 from dlrhit_gym import Hand
-from dlrhit_gym.mjcf import generated_files
-from dlrhit_gym.model import HandIndex, load_model, validate_fingers
-from dlrhit_gym.params import COUPLING, FINGERS, HandParams
+from dlrhit_gym.sim.mjcf import generated_files
+from dlrhit_gym.sim.model import HandIndex, load_model, validate_fingers
+from dlrhit_gym.sim.params import COUPLING, FINGERS, HandParams
 
 
 def test_shipped_assets_match_the_parameters():
     """assets/ is generated from params.py: the shipped files must be what the generator writes now."""
     for name, text in generated_files().items():
         shipped = (resources.files("dlrhit_gym.assets") / name).read_text()
-        assert shipped == text, f"assets/{name} is stale: run `python -m dlrhit_gym.mjcf`"
+        assert shipped == text, f"assets/{name} is stale: run `python -m dlrhit_gym.sim.mjcf`"
 
 
 def test_joint_limits_are_radians_from_the_dh_sheet():
@@ -138,7 +138,7 @@ def test_simulated_contacts_carry_exactly_the_declared_parameters():
     the two geoms declare very different ones (an override makes them differ more)."""
     import dataclasses
 
-    from dlrhit_gym.params import ContactParams, ContactSpec
+    from dlrhit_gym.sim.params import ContactParams, ContactSpec
 
     surface = ContactSpec((0.003, 0.9), (0.96, 0.98, 0.002, 0.4, 3.0), (0.42, 0.004, 0.0002), 3)
     params = dataclasses.replace(HandParams(), contact=dataclasses.replace(ContactParams(), wall=surface))

@@ -1,4 +1,4 @@
-"""The training-time observation statistics of :mod:`dlrhit_gym.normalization`: the tallies pinned to their
+"""The training-time observation statistics of :mod:`dlrhit_gym.rl.normalization`: the tallies pinned to their
 bounds, every other entry the running mean and variance of what was seen (numpy over all samples as referee)."""
 
 from __future__ import annotations
@@ -10,7 +10,7 @@ pytest.importorskip("stable_baselines3", reason="needs the rl extra")
 
 from stable_baselines3.common.running_mean_std import RunningMeanStd  # noqa: E402
 
-from dlrhit_gym.normalization import BoundedRunningMeanStd  # noqa: E402
+from dlrhit_gym.rl.normalization import BoundedRunningMeanStd  # noqa: E402
 
 FIXED, LOW, HIGH = np.array([1, 3]), np.array([0.0, -2.0]), np.array([0.5, 6.0])
 

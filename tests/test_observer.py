@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from dlrhit_gym import Hand, experiments
-from dlrhit_gym.observer import ekf_initial_state, ekf_update, transition_coefficients
+from dlrhit_gym.sim.observer import ekf_initial_state, ekf_update, transition_coefficients
 
 
 def test_transition_coefficients_exact_and_limits():

@@ -8,13 +8,13 @@ import sys
 
 import pytest
 
-from dlrhit_gym.evaluation import evaluate
-from dlrhit_gym.tasks import load_config
-from dlrhit_gym.zoo import config_path, hyperparams, stale, yaml_text
+from dlrhit_gym.rl.evaluation import evaluate
+from dlrhit_gym.rl.tasks import load_config
+from dlrhit_gym.rl.zoo import config_path, hyperparams, stale, yaml_text
 
 
 def test_shipped_files_are_the_generators_output():
-    assert stale() == [], "agents/rl_zoo3 differs from agents/configs: run python -m dlrhit_gym.zoo"
+    assert stale() == [], "agents/rl_zoo3 differs from agents/configs: run python -m dlrhit_gym.rl.zoo"
 
 
 def test_entries_carry_the_configs_settings():

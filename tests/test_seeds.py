@@ -7,8 +7,8 @@ import json
 import numpy as np
 import pytest
 
-from dlrhit_gym.curves import seed_curves
-from dlrhit_gym.seeds import (
+from dlrhit_gym.rl.curves import seed_curves
+from dlrhit_gym.rl.seeds import (
     bootstrap_interval,
     evaluate_runs,
     interquartile_mean,
@@ -68,12 +68,12 @@ def test_the_median_run_is_the_lower_median_first_of_equals(values, index):
 def test_evaluate_runs_ships_the_median_run(monkeypatch, tmp_path):
     """The run named median_run is the one whose evaluated success is the (lower) median, not the best or the
     first: each fake run's evaluation returns the success rate its name carries."""
-    import dlrhit_gym.evaluation
+    import dlrhit_gym.rl.evaluation
 
     rates = {"a": 0.98, "b": 0.92, "c": 1.0, "d": 0.96}
     fake = {"mean_return": 0.0}
     monkeypatch.setattr(
-        dlrhit_gym.evaluation,
+        dlrhit_gym.rl.evaluation,
         "evaluate",
         lambda task, policy, **kw: {**fake, "success_rate": rates[policy.parent.name]},
     )

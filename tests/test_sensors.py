@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 from dlrhit_gym import Hand, HandParams
-from dlrhit_gym.kinematics import L_INV
-from dlrhit_gym.params import DISTAL_MAP, SensorParams
+from dlrhit_gym.sim.kinematics import L_INV
+from dlrhit_gym.sim.params import DISTAL_MAP, SensorParams
 
 
 def _params(**sensors) -> HandParams:

@@ -1,4 +1,4 @@
-"""The library's knowledge of the stable gains (dlrhit_gym.stability) and the Hand's StabilityWarning."""
+"""The library's knowledge of the stable gains (dlrhit_gym.sim.stability) and the Hand's StabilityWarning."""
 
 from __future__ import annotations
 
@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from dlrhit_gym import Hand, HandParams, stability
-from dlrhit_gym.stability import (
+from dlrhit_gym.sim.stability import (
     StabilityWarning,
     check_gain_ranges,
     check_gains,

@@ -12,10 +12,10 @@ import numpy as np
 import pytest
 
 from dlrhit_gym.cli import main
-from dlrhit_gym.evaluation import evaluate
-from dlrhit_gym.extras import set_threads
-from dlrhit_gym.tasks import ALGOS, TASKS, baseline_path, load_config, task_name
-from dlrhit_gym.training import ppo_rollout, train, training_summary
+from dlrhit_gym.rl.evaluation import evaluate
+from dlrhit_gym.rl.extras import set_threads
+from dlrhit_gym.rl.tasks import ALGOS, TASKS, baseline_path, load_config, task_name
+from dlrhit_gym.rl.training import ppo_rollout, train, training_summary
 
 SMOKE = {
     "sac": {"learning_starts": 64, "batch_size": 32, "buffer_size": 2000},
@@ -87,8 +87,8 @@ def test_motor_work_is_zero_at_rest_and_positive_in_motion(monkeypatch):
     """Motor work Σ|τ_m||Δθ| of a policy that keeps x_d where it is (delta mode, zero action) is that of
     holding still: the motors barely turn, so it is under a hundredth of the scripted reach's, which moves
     the fingertip by at least a centimetre."""
-    import dlrhit_gym.evaluation as ev
-    from dlrhit_gym.policies import Actor
+    import dlrhit_gym.rl.evaluation as ev
+    from dlrhit_gym.rl.policies import Actor
 
     moving = ev.evaluate("FingerReach", scripted=True, episodes=1, seed=3)["metrics"]["motor_work_j"]
     monkeypatch.setattr(ev, "make_actor", lambda task, env, *a: Actor(lambda obs: np.zeros(env.action_space.shape)))
@@ -252,7 +252,7 @@ def test_adam_kernels_make_sb3s_updates_bit_for_bit_or_rounded_differently(tmp_p
     from stable_baselines3.common.logger import configure
     from stable_baselines3.common.utils import set_random_seed
 
-    from dlrhit_gym.training import Plan, use_adam_kernel
+    from dlrhit_gym.rl.training import Plan, use_adam_kernel
 
     set_threads(1)
     env = gym.make("DLRHit/FingerReach-v0")

@@ -1,6 +1,6 @@
 # rl-zoo3 hyperparameters (ppo) for the DLR/HIT Hand II tasks: the same env kwargs, normalisation, step
 # budget, policy and hyperparameters as `dlrhit-gym train --algo ppo`.
-# GENERATED from agents/configs/*.toml by `python -m dlrhit_gym.zoo`: edit those, then rerun it.
+# GENERATED from agents/configs/*.toml by `python -m dlrhit_gym.rl.zoo`: edit those, then rerun it.
 #
 #   python -m rl_zoo3.train --algo ppo --env DLRHit/FingerReach-v0 --gym-packages dlrhit_gym \
 #       -conf agents/rl_zoo3/ppo.yml --num-threads 1 --eval-freq 5000 --eval-episodes 20 -f logs

@@ -11,7 +11,7 @@ as pure RL (recipe ``sac``), and in the impedance spaces also as residual SAC on
 (recipe ``residual``, :mod:`dlrhit_gym.envs.residual`, the settings of the agent shipped for that task and
 level, :func:`residual_recipe`; the scripted base exists only in these spaces).  Nothing is
 chosen: every run's *final* model plays the first ``--episodes`` test episodes
-(:data:`~dlrhit_gym.tasks.TEST_SEEDS`), the same for every run; the in-training evaluations (seeds
+(:data:`~dlrhit_gym.rl.tasks.TEST_SEEDS`), the same for every run; the in-training evaluations (seeds
 10 000 + seed) only draw the curves.  Each run writes ``result.json`` in its directory under ``--runs`` as
 it ends, and the aggregate in ``--out`` is rewritten after every run; a run found in either (``runs.json``
 in ``--out`` holds every result so far, curves included) is not run again, so the study resumes where it
@@ -35,10 +35,10 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ..curves import Evaluations
 from ..figures import pyplot, save
-from ..seeds import seed_statistics
-from ..tasks import TEST_SEEDS
+from ..rl.curves import Evaluations
+from ..rl.seeds import seed_statistics
+from ..rl.tasks import TEST_SEEDS
 
 ACTION_SPACES: dict[str, dict] = {
     "variable_kp": {"control": "impedance", "impedance_mode": "variable_kp"},
@@ -98,8 +98,8 @@ def residual_recipe(task: str, level: int) -> dict:
     """The residual settings of the agent shipped for ``task`` at ``level`` (its ``residual.json``: scale and
     the scripted controller's settings).  Level 0 ships clones: there the recipe is the top level's scale on
     the unchanged scripted controller (the level table's search keeps it at level 0), else the default 0.3."""
-    from dlrhit_gym.policies import residual_settings
-    from dlrhit_gym.tasks import baseline_path
+    from dlrhit_gym.rl.policies import residual_settings
+    from dlrhit_gym.rl.tasks import baseline_path
 
     shipped = residual_settings(baseline_path(task, level)) if level else None
     top = residual_settings(baseline_path(task, max(LEVELS)))
@@ -116,8 +116,8 @@ def trained(out: Path, steps: int) -> bool:
 def one_run(run: Run, steps: int, episodes: int, runs: Path) -> dict:
     """Train (unless its directory holds a model of ``steps`` steps already) and test one run; writes and
     returns its ``result.json``."""
-    from dlrhit_gym.evaluation import evaluate
-    from dlrhit_gym.training import train
+    from dlrhit_gym.rl.evaluation import evaluate
+    from dlrhit_gym.rl.training import train
 
     out = runs / run.name
     done = out / "result.json"

@@ -6,7 +6,7 @@ torques into ``ctrl`` and calls the C ``mj_step`` from compiled code, so the rep
 states, contacts and solver iterations as the run, without the controller and without Python's per-call cost.
 Scheduled inputs (an env's pushes, a moved support) are set before a run and so are part of its start state.
 
-The Hand's runs pause MuJoCo's profiler clock (:class:`~dlrhit_gym._kernel.ProfilerClock`), and so does the
+The Hand's runs pause MuJoCo's profiler clock (:class:`~dlrhit_gym.sim._kernel.ProfilerClock`), and so does the
 referee: the ratio compares the same MuJoCo work.  Beside it :func:`paired_cost` times the replay with the clock
 as the Python bindings install it, which is what a user's own ``mujoco.mj_step`` pays.
 """
@@ -22,8 +22,8 @@ import mujoco
 import numpy as np
 from numba import njit
 
-from .._kernel import PROFILER_CLOCK, mj_step
-from ..hand import RunRecord
+from ..sim._kernel import PROFILER_CLOCK, mj_step
+from ..sim.hand import RunRecord
 
 
 @njit(cache=True, nogil=True)

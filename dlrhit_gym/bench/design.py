@@ -1,6 +1,6 @@
 """The gain benchmark's design: the factors of one run (:class:`RunConfig`), what it measures, and the
 sweep (:func:`design`): the K × ξ grid, one factor at a time around it, and the stability grid of
-:mod:`dlrhit_gym.stability`.
+:mod:`dlrhit_gym.sim.stability`.
 """
 
 from __future__ import annotations
@@ -9,9 +9,9 @@ import dataclasses
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-from .. import stability
+from ..sim import stability
 
-# the full grid is the stability map's (dlrhit_gym.stability): the sweep measures what the library warns about
+# the full grid is the stability map's (dlrhit_gym.sim.stability): the sweep measures what the library warns about
 STIFFNESS_FULL = stability.STIFFNESS  # K_x, N/m
 DAMPING_FULL = stability.DAMPING_RATIO  # ξ
 INERTIA_SCALES = stability.INERTIA_SCALE  # B_θ / B
@@ -44,7 +44,7 @@ class RunConfig:
 
 
 NOMINAL = RunConfig(stiffness=500.0, damping_ratio=0.7)
-"""The library's defaults (:class:`~dlrhit_gym.params.ControllerParams`): the centre of the sweep."""
+"""The library's defaults (:class:`~dlrhit_gym.sim.params.ControllerParams`): the centre of the sweep."""
 
 FACTORS = tuple(f.name for f in dataclasses.fields(RunConfig))
 METRICS = (

@@ -19,7 +19,7 @@ import numpy as np
 
 import dlrhit_gym.envs  # noqa: F401  (registers the tasks)
 from dlrhit_gym.envs import ENV_IDS
-from dlrhit_gym.tasks import env_id
+from dlrhit_gym.rl.tasks import env_id
 
 from .bare import paired_cost
 
@@ -28,7 +28,7 @@ TASKS = [t for t in ENV_IDS if t != "DLRHit/HandReachDense-v0"]  # same dynamics
 
 def task_id(task: str) -> str:
     """The registered id of ``task``: an id as registered (``DLRHit/HandReachDense-v0``), or a task's short
-    name or id in any of the forms :func:`dlrhit_gym.tasks.task_name` takes (``FingerPress``)."""
+    name or id in any of the forms :func:`dlrhit_gym.rl.tasks.task_name` takes (``FingerPress``)."""
     return task if task in ENV_IDS else env_id(task)
 
 

@@ -12,10 +12,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..experiments import PUSH_FORCE, series_stiffness_force
-from ..hand import Hand, SimulationUnstable, Trace
-from ..params import HandParams
-from ..stability import StabilityWarning
+from ..paper.experiments import PUSH_FORCE, series_stiffness_force
+from ..sim.hand import Hand, SimulationUnstable, Trace
+from ..sim.params import HandParams
+from ..sim.stability import StabilityWarning
 from .design import METRICS, RunConfig
 
 
@@ -196,16 +196,16 @@ def measure(cfg: RunConfig, protocol: Protocol = PROTOCOL) -> dict:
       ``overshoot``: largest excursion beyond the final position along the step / the travel.
       ``rise_time_s``: 10 → 90 % of the travel.  ``step_error_mm``: final |x − x_d|.  Settling, rise and
       overshoot are NaN when the tip travels less than half the step (held by static friction).
-    * push: the Fig. 4 protocol of :func:`dlrhit_gym.experiments.push_and_release` — a force along ±x, ±y,
+    * push: the Fig. 4 protocol of :func:`dlrhit_gym.paper.experiments.push_and_release` — a force along ±x, ±y,
       ±z for 0.5 s, released, 1.5 s to settle — with 1.5 N, or K_x · 3 mm if that is less (soft settings are
       not pushed into the joint limits).  ``static_error_mm``: the worst of the six |x − x_d| (3-D).
     * wall: x_d moves along −n at 0.05 m/s to 4 mm beyond the wall (met 11 mm away, Fig. 3) and holds 1 s.
       ``peak_force_n``: largest normal contact force (sampled every control tick around the impact);
       ``steady_force_error_n``: mean force over the last 0.1 s minus
-      :func:`~dlrhit_gym.experiments.series_stiffness_force` (K_x in series with the joint springs).
+      :func:`~dlrhit_gym.paper.experiments.series_stiffness_force` (K_x in series with the joint springs).
 
     ``peak_motor_torque_nm`` is the largest |τ_m| of any motor over all phases (``torque_saturated``: it hit
-    a motor's limit).  A phase that diverges (:class:`~dlrhit_gym.hand.SimulationUnstable`) or any hold that
+    a motor's limit).  A phase that diverges (:class:`~dlrhit_gym.sim.hand.SimulationUnstable`) or any hold that
     ends in a sustained oscillation (after the step, after each release, at the wall; see
     :func:`_oscillation`) marks the run ``unstable``; the metrics of a diverged phase are NaN.  Deterministic
     in ``cfg`` (the seed drives the sensor noise).

@@ -83,7 +83,7 @@ def stability_map(rows: Sequence[dict], latency: int = 0) -> dict[tuple[float, f
     character per K_x (ascending), ``x`` unstable (any seed) and ``.`` stable — over the K_x and ξ of the
     ``stability`` group (``latency`` > 0: of the ``latency`` group), at nominal compensation, observer and
     sensor noise and ``latency`` ticks of sensing-to-actuation latency.  The format of
-    :data:`dlrhit_gym.stability.UNSTABLE`."""
+    :data:`dlrhit_gym.sim.stability.UNSTABLE`."""
     rows = [r for r in rows if r.get("latency_ticks", 0) == latency]
     group = "latency" if latency else "stability"
     sel = [r for r in rows if group in r.get("groups", "")]
@@ -104,7 +104,7 @@ def stability_map(rows: Sequence[dict], latency: int = 0) -> dict[tuple[float, f
 
 
 def unstable_literal(stab: dict[tuple[float, float], tuple[str, ...]]) -> str:
-    """:func:`stability_map` as the Python literal :data:`dlrhit_gym.stability.UNSTABLE`."""
+    """:func:`stability_map` as the Python literal :data:`dlrhit_gym.sim.stability.UNSTABLE`."""
     lines = ["UNSTABLE = {"]
     for (r, hz), grid in stab.items():
         lines.append(f"    ({r!r}, {hz!r}): (")
@@ -449,7 +449,8 @@ def report(out: Path, rows: Sequence[dict], meta: dict, protocol: Protocol = PRO
         md.append(f"B_θ/B = {r:g}, {hz:g} Hz")
         md += [f"  ξ = {xi:<4g}  {row}" for xi, row in zip(sxis, grid, strict=True)]
     md.append("```")
-    md += ["", "The same map as `dlrhit_gym/stability.py` holds it:", "", "```python", unstable_literal(stab), "```"]
+    md += ["", "The same map as `dlrhit_gym/sim/stability.py` holds it:", ""]
+    md += ["```python", unstable_literal(stab), "```"]
     md += _latency_section(rows, stab, sks, sxis)
     reasons = sorted({a["unstable_reason"].split(":")[0] for a in agg.values() if a["unstable"]})
     if reasons:

@@ -9,8 +9,8 @@ import sys
 import warnings
 from collections.abc import Sequence
 
-from ..hand import Hand
-from ..stability import StabilityWarning
+from ..sim.hand import Hand
+from ..sim.stability import StabilityWarning
 from .design import RunConfig
 from .protocol import PROTOCOL, Protocol, measure
 

@@ -1,4 +1,5 @@
-"""Shared base of the DLR/HIT Hand II environments: action mapping, observations, randomisation, rendering.
+"""Shared base of the DLR/HIT Hand II environments: construction, reset and step, the task hooks, the action
+mapping; the observation, ``info`` and frames it reports are assembled in :mod:`dlrhit_gym.envs.readout`.
 
 One env step holds the policy's command for ``1 / policy_hz`` seconds while :class:`~dlrhit_gym.Hand` runs
 the paper's 5 kHz loop (sensors → EKF → Cartesian impedance law (22) → torque loop (7)–(9) → ``mj_step``)
@@ -64,7 +65,7 @@ nominal model, as on a robot.
 terms of the reward as ``reward_<term>`` (they add up to the reward) and the task's metrics;
 ``sim_unstable`` (the reason) when the simulation diverged.
 
-A diverging simulation (:class:`~dlrhit_gym.hand.SimulationUnstable`) ends the episode with
+A diverging simulation (:class:`~dlrhit_gym.sim.hand.SimulationUnstable`) ends the episode with
 ``truncated=True``, ``info["sim_unstable"]``, the last finite observation and the last reward; call
 ``reset()``.
 """
@@ -78,10 +79,10 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from ..contacts import contact_forces
-from ..hand import ContactSamples, Hand, SimulationUnstable, all_finite
-from ..params import DISTAL_MAP, HandParams
-from ..workspace import CollisionCheck, fingertip_box, joint_limits
+from ..sim.arrays import all_finite
+from ..sim.hand import ContactSamples, Hand, SimulationUnstable
+from ..sim.params import DISTAL_MAP, HandParams
+from ..sim.workspace import CollisionCheck, fingertip_box, joint_limits
 from .arguments import (
     arguments_table,
     check_choice,
@@ -95,7 +96,8 @@ from .arguments import (
 from .controls import CONTROLS, ImpedanceActionMap, make_control
 from .observations import observation_layout
 from .randomization import ModelRandomizer
-from .rendering import SceneRenderer, command_overlay
+from .readout import EnvReadout
+from .rendering import SceneRenderer
 
 IMPEDANCE_MODES = ("fixed", "variable_kp", "variable")
 TARGET_MODES = ("delta", "absolute")
@@ -104,7 +106,7 @@ POLICY_HZ = 25.0  # env steps per simulated second by default
 RENDER_MODES = ("human", "rgb_array")
 
 
-class DLRHitEnv(gym.Env):
+class DLRHitEnv(EnvReadout, gym.Env):
     """Base class; see the module docstring for the action and observation layout common to all tasks.
 
     Parameters (``gym.make`` kwargs, common to all tasks)
@@ -179,7 +181,7 @@ class DLRHitEnv(gym.Env):
     """Observation components that tally the episode towards success (a hold time, a peak force), each
     bounded by construction.  A policy that seldom completes a tally leaves its running statistics nearly
     constant, and a completed one would then be standardised far out of range: ``dlrhit-gym train`` scales
-    these by their bounds instead (:mod:`dlrhit_gym.normalization`)."""
+    these by their bounds instead (:mod:`dlrhit_gym.rl.normalization`)."""
 
     @classmethod
     def accepted_arguments(cls) -> list[str]:
@@ -548,77 +550,7 @@ class DLRHitEnv(gym.Env):
     def _apply_action(self, a: np.ndarray) -> None:
         self.controller.apply(a.reshape(self.n, self.action_per_finger))
 
-    # ------------------------------------------------------------------ observations and info
-    def true_tip_forces(self) -> np.ndarray:
-        """TRUE net contact force on each fingertip (n,3) [N] (:meth:`Hand.tip_force`)."""
-        return self.hand.tip_force()
-
-    def contact_forces(self, geoms) -> np.ndarray:
-        """Net contact force (k,3) [N, world] on each geom of ``geoms`` from all its contacts."""
-        return contact_forces(self.model, self.data, geoms)
-
-    def _get_obs(self) -> np.ndarray:
-        """Per finger what the hand senses and its command, then the task's extras, then (``privileged``)
-        the true state: flattened in the order of :attr:`observation_layout`."""
-        h = self.hand
-        fingers = np.concatenate([h.readings(), self.controller.command_obs()], axis=1)
-        parts = [fingers.ravel(), *self._task_values(self._task_observation(), self._task_names)]
-        if self.privileged:
-            parts.append(np.concatenate([h.tip_position(), self._forces], axis=1).ravel())
-            parts += self._task_values(self._task_privileged_observation(), self._privileged_names)
-        obs = np.concatenate(parts)
-        if not all_finite(obs):
-            raise SimulationUnstable("non-finite sensor readings")
-        # the bounds are generous physical limits; clipping only acts on a state about to diverge
-        return np.minimum(np.maximum(obs, self.obs_low), self.obs_high)
-
-    @staticmethod
-    def _task_values(named: dict[str, tuple], names: tuple[str, ...]) -> list[np.ndarray]:
-        if tuple(named) != names:
-            raise RuntimeError(f"the task's observation parts changed: {tuple(named)} != {names}")
-        return [np.ravel(v) for v, _, _ in named.values()]
-
-    def _info(self, task_info: dict, finite: bool = True) -> dict:
-        info = {
-            "tip_pos": self.hand.tip_position(),
-            "tip_force": self._forces.copy(),
-            "x_d": np.array(self.controller.x_d, float),
-            "stiffness": np.array(self.controller.stiffness, float),
-            "damping_ratio": np.array(self.controller.damping_ratio, float),
-        }
-        if not finite:
-            for k in ("tip_pos", "tip_force"):
-                if not np.all(np.isfinite(info[k])):
-                    info[k] = np.nan_to_num(info[k], nan=0.0, posinf=0.0, neginf=0.0)
-        info.update(task_info)
-        info["is_success"] = bool(info.get("is_success", False))
-        return info
-
-    @property
-    def time(self) -> float:
-        """Simulated seconds since reset."""
-        return self._steps * self.dt
-
-    # ------------------------------------------------------------------ rendering (envs/rendering.py)
-    def render(self):
-        if self.render_mode is None:
-            gym.logger.warn("render() called without a render_mode; pass render_mode='rgb_array' or 'human'")
-            return None
-        shapes = self.command_shapes() if self.show_command else []
-        return self._renderer.render(self.render_markers(), shapes)
-
-    def command_shapes(self) -> list:
-        """What ``show_command`` draws (:func:`~dlrhit_gym.envs.rendering.command_overlay`): x_d, K_x, and the
-        true and sensed contact forces of each finger."""
-        impedance = self.control == "impedance"
-        x_d = np.asarray(self.controller.x_d, float) if impedance else None
-        k = np.asarray(self.controller.stiffness, float) if impedance else None
-        return command_overlay(self.hand.tip_position(), x_d, k, self.true_tip_forces(), self.force_estimates())
-
-    def render_markers(self) -> list[tuple[np.ndarray, tuple[float, float, float, float]]]:
-        """Goal markers drawn into rendered frames: (position [m], rgba) pairs (none by default)."""
-        return []
-
+    # observations, info and rendering: EnvReadout (envs/readout.py)
     def close(self):
         self._renderer.close()
 

@@ -21,9 +21,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..hand import diagonal_matrices
-from ..kinematics import L_INV
-from ..params import COUPLING
+from ..sim.arrays import diagonal_matrices
+from ..sim.kinematics import L_INV
+from ..sim.params import COUPLING
 
 POSITION_BOUND = 1.0  # m: every position in the observation lies within ±1 m of the world origin
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..hand import norm
+from ..sim.arrays import norm
 from .base import DLRHitEnv
 
 

@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..hand import norm
-from ..params import DISTAL_MAP
-from ..workspace import solve_ik
+from ..sim.arrays import norm
+from ..sim.params import DISTAL_MAP
+from ..sim.workspace import solve_ik
 from .base import DLRHitEnv
 from .controls import POSITION_BOUND
 from .observations import FORCE_BOUND

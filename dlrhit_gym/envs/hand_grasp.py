@@ -5,8 +5,8 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
-from ..contacts import geom_owners, object_contacts
-from ..model import set_mass
+from ..sim.contacts import geom_owners, object_contacts
+from ..sim.model import set_mass
 from .base import DLRHitEnv
 from .controls import POSITION_BOUND
 from .finger_slide import park_objects

@@ -5,8 +5,8 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
-from ..contacts import geom_owners, object_contacts
-from ..model import set_mass
+from ..sim.contacts import geom_owners, object_contacts
+from ..sim.model import set_mass
 from .base import DLRHitEnv
 
 ENCODER_COUNTS = 4096  # per revolution of the roller's hinge encoder [E]: 0.09° per count

@@ -49,7 +49,7 @@ MODEL_FIELDS = (
 
 class ModelRandomizer:
     """Snapshot of the nominal ``model`` (take it after the task's one-time setup); :meth:`restore` and
-    :meth:`randomize` per episode.  ``index``: the :class:`~dlrhit_gym.model.HandIndex` of the hand."""
+    :meth:`randomize` per episode.  ``index``: the :class:`~dlrhit_gym.sim.model.HandIndex` of the hand."""
 
     def __init__(self, model: mujoco.MjModel, index):
         self.model, self.index = model, index

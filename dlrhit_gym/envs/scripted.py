@@ -20,10 +20,10 @@ import time
 import gymnasium as gym
 import numpy as np
 
-from ..episodes import run_episode
-from ..kinematics import L_INV
-from ..workspace import solve_ik
+from ..sim.kinematics import L_INV
+from ..sim.workspace import solve_ik
 from .base import IMPEDANCE_MODES, TARGET_MODES, DLRHitEnv
+from .episodes import run_episode
 
 
 class ScriptedPolicy:

@@ -1,6 +1,6 @@
 """A native vector env: N hands stepped in one process on a thread pool.
 
-The 5 kHz kernel (:func:`dlrhit_gym._kernel.run_ticks`) releases the GIL, so while one thread's hand runs
+The 5 kHz kernel (:func:`dlrhit_gym.sim._kernel.run_ticks`) releases the GIL, so while one thread's hand runs
 its ticks and ``mj_step``\\ s, another thread's can too; only the short Python part of a step (observation,
 reward, info) takes turns.  Made by Gymnasium::
 

@@ -8,7 +8,7 @@ Each value carries its provenance in a comment:
 * ``[M]`` taken from a public model file,
 * ``[E]`` an **estimate** (no published number; swept by the gain benchmarks).
 
-Each :class:`~dlrhit_gym.Hand` builds its model from these numbers (:mod:`dlrhit_gym.mjcf`), so every one
+Each :class:`~dlrhit_gym.Hand` builds its model from these numbers (:mod:`dlrhit_gym.sim.mjcf`), so every one
 of them can be overridden per instance with ``dataclasses.replace`` and reaches the plant; ``assets/`` holds
 the model of the default numbers for viewers, and a test checks that it matches.
 
@@ -225,8 +225,8 @@ class ContactParams:
     MuJoCo would mix the parameters of two touching geoms (``solref``/``solimp`` averaged, friction the
     larger), and 4.1 removed ``solmix``, its weight.  Here each kind of geom has a ``priority`` and the
     geom of higher priority sets all of a contact's parameters, on every MuJoCo version:
-    finger (0) < wall or table (1) < object (2).  :func:`dlrhit_gym.model.apply_contacts` writes them into
-    each Hand's model (so overrides reach the plant); :mod:`dlrhit_gym.mjcf` writes them into ``assets/``.
+    finger (0) < wall or table (1) < object (2).  :func:`dlrhit_gym.sim.model.apply_contacts` writes them into
+    each Hand's model (so overrides reach the plant); :mod:`dlrhit_gym.sim.mjcf` writes them into ``assets/``.
 
     Rigid bodies (aluminium links, the steel wall of Fig. 3, the table) meet through :data:`RIGID_CONTACT`:
     solref 0.003 s with solimp 0.925–0.97 is about 60 kN/m at the fingertip, 0.034 mm of penetration

@@ -66,7 +66,7 @@ def train_seeds(
     ray_address: str | None = None,
     **train_kwargs,
 ) -> dict:
-    """Train ``task`` once per seed (``train_kwargs`` as :func:`dlrhit_gym.training.train` takes them), serially,
+    """Train ``task`` once per seed (``train_kwargs`` as :func:`dlrhit_gym.rl.training.train` takes them), serially,
     on ``workers`` local processes or on Ray at ``ray_address`` ("local": a Ray instance started here); returns
     and writes the per-seed final evaluations and their :func:`seed_statistics`."""
     from .tasks import task_name
@@ -171,10 +171,10 @@ def format_seed_statistics(result: dict) -> str:
 
 
 def main(argv: Sequence[str] | None = None) -> None:
-    """``python -m dlrhit_gym.seeds --out STEM --group LABEL RUN... [--group ...]``: curves over seeds."""
+    """``python -m dlrhit_gym.rl.seeds --out STEM --group LABEL RUN... [--group ...]``: curves over seeds."""
     import argparse
 
-    p = argparse.ArgumentParser(prog="python -m dlrhit_gym.seeds", description=write_seed_curves.__doc__)
+    p = argparse.ArgumentParser(prog="python -m dlrhit_gym.rl.seeds", description=write_seed_curves.__doc__)
     p.add_argument("--out", required=True, help="stem of the written .csv and .png")
     p.add_argument("--title", default="success over training")
     p.add_argument(
@@ -188,7 +188,7 @@ def main(argv: Sequence[str] | None = None) -> None:
         "--test",
         type=int,
         metavar="EPISODES",
-        help="with --evaluate: also report every run on the test range (dlrhit_gym.tasks.TEST_SEEDS), which "
+        help="with --evaluate: also report every run on the test range (dlrhit_gym.rl.tasks.TEST_SEEDS), which "
         "chooses nothing: the median run is chosen on --eval-seed's episodes",
     )
     a = p.parse_args(argv)

@@ -39,7 +39,7 @@ import torch as th
 from stable_baselines3 import HerReplayBuffer
 from stable_baselines3.common.buffers import DictReplayBuffer, ReplayBuffer
 
-from .episodes import run_episode
+from ..envs.episodes import run_episode
 from .extras import require
 from .tasks import env_id
 
@@ -93,7 +93,7 @@ class Demonstrations:
 
     @classmethod
     def from_episodes(cls, episodes: list[dict]) -> Demonstrations:
-        """From episodes as :meth:`dlrhit_gym.episodes.Episode.columns` gives them (flat observations, or
+        """From episodes as :meth:`dlrhit_gym.envs.episodes.Episode.columns` gives them (flat observations, or
         Dict observations as one array per key)."""
         if not episodes:
             raise ValueError("demonstrations need at least one episode")
@@ -157,7 +157,7 @@ def scripted_demonstrations(
     action_noise = non_negative("action_noise", action_noise)
     import dlrhit_gym.envs  # noqa: F401
 
-    from .envs.scripted import scripted_policy
+    from ..envs.scripted import scripted_policy
 
     env = gym.make(env_id(task), **env_kwargs)
     policy = scripted_policy(env)

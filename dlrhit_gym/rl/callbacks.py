@@ -1,6 +1,6 @@
 """The callbacks of a training run: SB3's evaluations and checkpoints, each also run once at the end of
 training, and the best model kept by success rate.  Needs Stable-Baselines3 (imported by
-:func:`dlrhit_gym.training.train` after it checked for the rl extra)."""
+:func:`dlrhit_gym.rl.training.train` after it checked for the rl extra)."""
 
 from __future__ import annotations
 

@@ -17,13 +17,13 @@ from pathlib import Path
 
 import numpy as np
 
-from .figures import pyplot, save
-from .friction import FrictionParams, identify, save_friction_params
-from .hand import Hand, Trace
-from .kinematics import L_INV, joint_compliance
-from .mjcf import MOTORS
-from .params import DISTAL_MAP
-from .stability import StabilityWarning
+from ..figures import pyplot, save
+from ..sim.friction import FrictionParams, identify, save_friction_params
+from ..sim.hand import Hand, Trace
+from ..sim.kinematics import L_INV, joint_compliance
+from ..sim.mjcf import MOTORS
+from ..sim.params import DISTAL_MAP
+from ..sim.stability import StabilityWarning
 
 PUSH_FORCE = 1.5  # N, Fig. 4 disturbance
 STIFFNESS = 500.0  # N/m, Cartesian stiffness of the experiments (the paper's range 100–1000)

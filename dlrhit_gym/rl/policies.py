@@ -7,18 +7,19 @@ from __future__ import annotations
 
 import json
 import re
+import warnings
 from pathlib import Path
 
 import gymnasium as gym
 
-from .envs.residual import RESIDUAL_FILE, Residual, ResidualAction, check_offset, check_scale
+from ..envs.residual import RESIDUAL_FILE, Residual, ResidualAction, check_offset, check_scale
 from .extras import require_sb3
 from .tasks import ALGOS, NORMALIZATION_FILE, TASKS, baseline_path, env_id, load_config, shipped_levels, task_name
 
 
 def algo_class(algo: str, purpose: str = "a trained policy"):
     """SB3's class of ``algo`` ("sac" or "ppo"; ValueError otherwise), or
-    :class:`~dlrhit_gym.extras.MissingDependency` naming the rl extra for ``purpose``."""
+    :class:`~dlrhit_gym.rl.extras.MissingDependency` naming the rl extra for ``purpose``."""
     if algo not in ALGOS:
         raise ValueError(f"algo must be one of {ALGOS}, got {algo!r}")
     require_sb3(purpose)
@@ -51,7 +52,9 @@ def _load_normalization(path: Path | None, env: gym.Env):
         return lambda obs: obs
     from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
-    vn = VecNormalize.load(str(path), DummyVecEnv([lambda: env]))
+    with warnings.catch_warnings():  # statistics saved by 0.1.0 (the shipped ones) name its module path, which
+        warnings.filterwarnings("ignore", "dlrhit_gym.normalization moved", DeprecationWarning)  # is no user's import
+        vn = VecNormalize.load(str(path), DummyVecEnv([lambda: env]))
     vn.training = False
     return vn.normalize_obs
 
@@ -76,7 +79,7 @@ def _spaces_fit(obs_space, act_space, env: gym.Env) -> bool:
 
 def _tasks_fitting(obs_space, act_space) -> list[str]:
     """Tasks (with their configs' env kwargs, or another impedance mode) whose spaces equal these."""
-    from .envs import IMPEDANCE_MODES
+    from ..envs import IMPEDANCE_MODES
 
     fits = []
     for t in TASKS:
@@ -148,7 +151,7 @@ def make_actor(task: str, env: gym.Env, policy: Path | None, env_kwargs: dict) -
     """The scripted controller of ``task`` (``policy`` None) or the saved SB3 model ``policy`` (SAC or PPO,
     checked against ``env``'s spaces, with its observation normalisation), acting deterministically."""
     if policy is None:
-        from .envs.scripted import scripted_policy
+        from ..envs.scripted import scripted_policy
 
         scripted = scripted_policy(env)
         return Actor(scripted, scripted.reset)

@@ -4,7 +4,7 @@ The region was *measured*, not derived: ``dlrhit-gym bench gains`` (:mod:`dlrhit
 figures and the exact command in ``benchmarks/results/gains/``) ran the index finger in the wall scene
 over the grid K_x × ξ × B_θ/B × control rate below — a 3 mm step of x_d, six pushes and releases, x_d
 driven 4 mm into the wall — and called a setting unstable when the simulation diverged
-(:class:`~dlrhit_gym.hand.SimulationUnstable`) or any hold with x_d fixed (after the step, after each
+(:class:`~dlrhit_gym.sim.hand.SimulationUnstable`) or any hold with x_d fixed (after the step, after each
 release, at the wall; each at least 1 s long) ended in a sustained oscillation: true motor velocity RMS
 above 0.05 rad/s or fingertip peak-to-peak above 0.2 mm over its last 0.2 s (the stable runs stay below
 a tenth of the velocity threshold; ``report.md`` there gives the margins).
@@ -16,7 +16,7 @@ several mm (B_θ/B = 1 never, 0.5 below 5 kHz, 0.2 and 0.1 at 2500 Hz and below)
 ξ ≤ 0.5, small (0.2–1 mm) limit cycles, mostly a slow (2–8 Hz) hunting after the EKF's Coulomb estimate has
 drifted above the true friction: over-compensation.  Nothing diverged (the motor torques are clipped).
 
-The map holds for the nominal drive of :class:`~dlrhit_gym.params.DriveParams` (itself an estimate);
+The map holds for the nominal drive of :class:`~dlrhit_gym.sim.params.DriveParams` (itself an estimate);
 with other transmission stiffness or motor inertia, rerun the benchmark.
 
 :func:`check_gains` answers for any setting: it is flagged when any benchmarked neighbour of it on the

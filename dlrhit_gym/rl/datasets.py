@@ -19,7 +19,7 @@ from pathlib import Path
 import gymnasium as gym
 import numpy as np
 
-from .episodes import is_numeric, run_episode
+from ..envs.episodes import is_numeric, run_episode
 from .extras import require
 from .policies import make_actor, policy_file
 from .tasks import env_id, env_kwargs_arguments, task_env_kwargs, task_level, task_name
@@ -119,7 +119,7 @@ def collect(
             eval_env=made.spec,
             algorithm_name=policy if policy in POLICIES else f"saved model {path}",
             author="dlrhit-gym",
-            code_permalink="dlrhit_gym/datasets.py",
+            code_permalink="dlrhit_gym/rl/datasets.py",
             description=(
                 f"{episodes} episodes of the {policy} policy on {env_id(task)} (seeds {seed}–{seed + episodes - 1}),"
                 f" success {success:.0%}; infos: the task's numeric metrics. Made by: {command}"

@@ -4,9 +4,9 @@ The TOML configs stay the one source; these YAML files give `rl-zoo3 <https://gi
 the same environment keyword arguments, observation normalisation, step budget, policy and
 hyperparameters as ``dlrhit-gym train`` (HandReach: ``MultiInputPolicy`` with HER for SAC)::
 
-    python -m dlrhit_gym.zoo              # rewrite agents/rl_zoo3/{sac,ppo}.yml (a test fails when they differ)
-    python -m dlrhit_gym.zoo --check      # exit 1 where the shipped files differ from the configs
-    python -m dlrhit_gym.zoo --path sac   # where the shipped sac.yml lies (for rl-zoo3's -conf)
+    python -m dlrhit_gym.rl.zoo              # rewrite agents/rl_zoo3/{sac,ppo}.yml (a test fails when they differ)
+    python -m dlrhit_gym.rl.zoo --check      # exit 1 where the shipped files differ from the configs
+    python -m dlrhit_gym.rl.zoo --path sac   # where the shipped sac.yml lies (for rl-zoo3's -conf)
 
     python -m rl_zoo3.train --algo sac --env DLRHit/FingerReach-v0 --gym-packages dlrhit_gym \\
         -conf agents/rl_zoo3/sac.yml --num-threads 1 --eval-freq 5000 --eval-episodes 20 -f logs
@@ -28,7 +28,7 @@ from .tasks import ALGOS, TASKS, env_id, load_config
 HEADER = """\
 # rl-zoo3 hyperparameters ({algo}) for the DLR/HIT Hand II tasks: the same env kwargs, normalisation, step
 # budget, policy and hyperparameters as `dlrhit-gym train --algo {algo}`.
-# GENERATED from agents/configs/*.toml by `python -m dlrhit_gym.zoo`: edit those, then rerun it.
+# GENERATED from agents/configs/*.toml by `python -m dlrhit_gym.rl.zoo`: edit those, then rerun it.
 #
 #   python -m rl_zoo3.train --algo {algo} --env DLRHit/FingerReach-v0 --gym-packages dlrhit_gym \\
 #       -conf agents/rl_zoo3/{algo}.yml --num-threads 1 --eval-freq 5000 --eval-episodes 20 -f logs
@@ -126,7 +126,7 @@ def stale() -> list[Path]:
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m dlrhit_gym.zoo", description=__doc__.split("\n\n")[0])
+    ap = argparse.ArgumentParser(prog="python -m dlrhit_gym.rl.zoo", description=__doc__.split("\n\n")[0])
     ap.add_argument("--check", action="store_true", help="exit 1 where the shipped files differ from the configs")
     ap.add_argument("--path", choices=ALGOS, help="print where the shipped ALGO.yml lies and exit")
     args = ap.parse_args(argv)
@@ -136,7 +136,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.check:
         bad = stale()
         for p in bad:
-            print(f"{p} differs from agents/configs: run python -m dlrhit_gym.zoo", file=sys.stderr)
+            print(f"{p} differs from agents/configs: run python -m dlrhit_gym.rl.zoo", file=sys.stderr)
         return 1 if bad else 0
     for p in write():
         print(f"wrote {p}")

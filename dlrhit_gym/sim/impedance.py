@@ -1,6 +1,6 @@
 """The Cartesian impedance law (22) on motor positions, its damping design, and the torque loop (7)–(9).
 
-All functions are compiled (numba) and act on one finger (3 motors); :mod:`dlrhit_gym.hand` runs
+All functions are compiled (numba) and act on one finger (3 motors); :mod:`dlrhit_gym.sim.hand` runs
 them in the 5 kHz kernel.  Matrices are 3×3 (Cartesian position of the fingertip pad).
 """
 

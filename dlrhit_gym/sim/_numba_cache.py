@@ -4,7 +4,7 @@ numba's own default (``cache=True``) writes ``.nbi``/``.nbc`` files into ``__pyc
 whenever that is writable, which for a plain ``pip install .`` is ``site-packages/dlrhit_gym``.  Those files
 are not in the wheel's RECORD, so ``pip uninstall`` and ``pip install -e .`` leave them behind, and the
 left-over folder then shadows an editable install as a namespace package.  Importing this module (the first
-thing ``dlrhit_gym/__init__.py`` does, before any ``@njit(cache=True)`` function is defined) puts a locator
+thing ``dlrhit_gym/sim/__init__.py`` does, before any ``@njit(cache=True)`` function is defined) puts a locator
 in front of numba's in-tree one, for this package's files only:
 
 1. ``NUMBA_CACHE_DIR``, where it is set: numba's own locator, which comes first anyway;
@@ -29,7 +29,7 @@ from pathlib import Path
 from numba.core import caching
 
 CACHE_DIR_VARIABLE = "DLRHIT_GYM_CACHE_DIR"
-PACKAGE_DIR = Path(__file__).resolve().parent
+PACKAGE_DIR = Path(__file__).resolve().parent.parent  # dlrhit_gym/: every wing's sources
 
 
 def user_cache_dir() -> Path:

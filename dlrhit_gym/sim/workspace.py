@@ -8,7 +8,8 @@ import copy
 import mujoco
 import numpy as np
 
-from .hand import Hand, norm
+from .arrays import norm
+from .hand import Hand
 from .params import DISTAL_MAP, HandParams
 
 _WORKSPACE_CACHE: dict[tuple, tuple[np.ndarray, np.ndarray]] = {}

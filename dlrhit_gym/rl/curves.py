@@ -61,7 +61,7 @@ def last_evaluation(run: Path | str) -> dict | None:
 
 
 def _axes(ylabel: str):
-    from .figures import pyplot
+    from ..figures import pyplot
 
     fig, ax = pyplot().subplots(figsize=(6, 3.5))
     ax.set_xlabel("environment steps")
@@ -72,7 +72,7 @@ def _axes(ylabel: str):
 def write_learning_curve(out: Path, title: str, wall_time_s: float | None = None) -> None:
     """``learning_curve.csv`` and ``.png`` of the run in ``out``: mean ± sd of the evaluation return and the
     success rate at each evaluation."""
-    from .figures import save
+    from ..figures import save
 
     ev = Evaluations.load(out)
     if ev is None:
@@ -108,7 +108,7 @@ def seed_curves(runs: Sequence[Path | str]) -> dict:
 def write_seed_curves(groups: dict[str, Sequence[Path | str]], stem: Path | str, title: str) -> None:
     """``<stem>.csv`` and ``<stem>.png``: the success rate over training of each group of runs (one recipe,
     several seeds), its mean over seeds and a band from the worst to the best seed."""
-    from .figures import save
+    from ..figures import save
 
     stem = Path(stem)
     rows = ["recipe,timesteps,seeds,mean_success,min_success,max_success"]

@@ -1,9 +1,9 @@
-"""Builds a scene's ``MjModel`` from :class:`~dlrhit_gym.params.HandParams` for a subset of fingers, and maps
+"""Builds a scene's ``MjModel`` from :class:`~dlrhit_gym.sim.params.HandParams` for a subset of fingers, and maps
 indices.
 
 The plant knows nothing of the controller: this module only writes the drive-train parameters of
-:class:`~dlrhit_gym.params.DriveParams` and the contact parameters of
-:class:`~dlrhit_gym.params.ContactParams` into the model and records where each finger's joints,
+:class:`~dlrhit_gym.sim.params.DriveParams` and the contact parameters of
+:class:`~dlrhit_gym.sim.params.ContactParams` into the model and records where each finger's joints,
 motors, actuators, sites and geoms live.
 """
 
@@ -48,7 +48,7 @@ def _remove_finger(spec: mujoco.MjSpec, f: str) -> None:
 
 
 def load_model(scene: str, fingers: tuple[str, ...], params: HandParams) -> mujoco.MjModel:
-    """Compile ``scene`` generated from ``params`` (:mod:`dlrhit_gym.mjcf`, the same text as ``assets/`` for
+    """Compile ``scene`` generated from ``params`` (:mod:`dlrhit_gym.sim.mjcf`, the same text as ``assets/`` for
     the default parameters) with only ``fingers``; the drive and contact parameters are then written in
     exactly (the XML carries them to 9 digits).  Every override of ``params`` (geometry, layout, drive,
     contacts) so reaches the plant, and the controller reads its kinematics from this model."""
@@ -69,7 +69,7 @@ OBJECT_GEOMS: tuple[str, ...] = ("object_sphere", "object_cylinder", "object_box
 
 
 def contact_kinds(model: mujoco.MjModel, scene: str) -> dict[str, np.ndarray]:
-    """Geom ids of each kind of :class:`~dlrhit_gym.params.ContactParams`: the scene's surface ("wall" or
+    """Geom ids of each kind of :class:`~dlrhit_gym.sim.params.ContactParams`: the scene's surface ("wall" or
     "table", the geom ``surface``), "object" (the free objects) and "finger" (every other colliding geom:
     links and palm)."""
     names = [model.geom(g).name for g in range(model.ngeom)]

@@ -27,7 +27,7 @@ def force_estimates(theta, tau_s, normals, tip_length, tip_radius, ch, complianc
     ``theta``, ``tau_s`` (3n,): encoder and torque-sensor readings per motor (motor ``3 f + m``).
     ``normals`` (n,3): where a row is zero the force is taken to act at the pad point (as the Hand's
     estimate); otherwise at the point of the fingertip capsule (``tip_length``, ``tip_radius``) lowest
-    along that unit normal.  ``ch``: the controller's :class:`~dlrhit_gym.kinematics.ChainArrays`.
+    along that unit normal.  ``ch``: the controller's :class:`~dlrhit_gym.sim.kinematics.ChainArrays`.
     """
     n = theta.shape[0] // 3
     R = np.empty((3, 3, 3))

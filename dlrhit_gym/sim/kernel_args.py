@@ -1,7 +1,7 @@
-"""The compiled loop's named tuples (:mod:`dlrhit_gym._kernel`) built from a :class:`~dlrhit_gym.Hand`: the
+"""The compiled loop's named tuples (:mod:`dlrhit_gym.sim._kernel`) built from a :class:`~dlrhit_gym.Hand`: the
 plant (views of MjData, indices, springs, limits), the controller's constants (from ``params``) and its state
 arrays (updated in place by the kernel).  Each builder takes the ``Hand`` itself and reads its arrays; this
-module does not import :mod:`dlrhit_gym.hand`, which imports it (no import circle, not even for types)."""
+module does not import :mod:`dlrhit_gym.sim.hand`, which imports it (no import circle, not even for types)."""
 
 from __future__ import annotations
 

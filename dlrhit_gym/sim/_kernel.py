@@ -115,7 +115,7 @@ VELOCITY_LIMIT = 1e3  # rad/s or m/s: beyond this on any dof the simulation is d
 
 class Plant(NamedTuple):
     """The MuJoCo side: model and data addresses (for ``mj_step``), views of ``MjData`` arrays, where each
-    finger lives (:class:`~dlrhit_gym.model.HandIndex`), the true spring stiffnesses and the torque limits."""
+    finger lives (:class:`~dlrhit_gym.sim.model.HandIndex`), the true spring stiffnesses and the torque limits."""
 
     model_address: int
     data_address: int
@@ -163,7 +163,7 @@ class Constants(NamedTuple):
     alpha: float  # first-order command filter gain per tick
     max_step: float  # m per tick, the rate limit on x_d
     damping_every: int  # ticks between two damping designs (M, Λ, double diagonalization); D_x held between
-    tip_length: float  # m, the fingertip capsule of the sensed force estimate (:mod:`~dlrhit_gym.force_estimate`)
+    tip_length: float  # m, the fingertip capsule of the sensed force estimate (:mod:`~dlrhit_gym.sim.force_estimate`)
     tip_radius: float  # m
 
 
@@ -240,7 +240,7 @@ class Samples(NamedTuple):
     step, on the finger) and the pad site; the sample at the end of the run is the final state's (after the
     closing ``mj_forward``).  Beside them the sensor side of the same tick: the readings the controller used,
     its fingertip x(q̄(θ)) and the fingertip force estimated from those readings
-    (:func:`~dlrhit_gym.force_estimate.force_estimates` at ``normals``)."""
+    (:func:`~dlrhit_gym.sim.force_estimate.force_estimates` at ``normals``)."""
 
     every: int
     normals: np.ndarray  # (n,3) the surface normals of the force estimate (a zero row: at the pad point)
@@ -287,7 +287,7 @@ def run_ticks(n_ticks, noise, plant, ch, const, cmd, st, log, samples):
     reset a diverged state during the run (one of :data:`BAD_WARNINGS`).
 
     ``noise`` (n_ticks, 3n): torque-sensor noise; ``plant`` :class:`Plant`, ``ch`` the controller's
-    :class:`~dlrhit_gym.kinematics.ChainArrays`, ``const`` :class:`Constants`, ``cmd`` :class:`Command`,
+    :class:`~dlrhit_gym.sim.kinematics.ChainArrays`, ``const`` :class:`Constants`, ``cmd`` :class:`Command`,
     ``st`` :class:`State` (updated in place), ``log`` :class:`Log`, ``samples`` :class:`Samples`.  Arrays
     are per finger ``(n, ...)`` or per motor ``(3n, ...)`` (motor ``3 f + m``).
     """
