@@ -20,9 +20,9 @@ from PIL import Image
 
 import dlrhit_gym  # noqa: F401
 from dlrhit_gym.envs.scripted import scripted_policy
-from dlrhit_gym.experiments import reproduce
-from dlrhit_gym.tasks import TASKS, env_id
-from dlrhit_gym.video import write_video
+from dlrhit_gym.paper.experiments import reproduce
+from dlrhit_gym.rl.tasks import TASKS, env_id
+from dlrhit_gym.rl.video import write_video
 
 OUT = Path(__file__).resolve().parent / "images"
 SEED = 0

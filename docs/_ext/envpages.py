@@ -35,7 +35,7 @@ def _results(task: str) -> list[str]:
     if test or levels:
         lines += ["## Results", "", "Success over the test episodes 50 000–50 099, which chose nothing.", ""]
     rate = {r["actor"]: r["success_rate"] for r in test}
-    if test:
+    if test and not levels:  # with levels, the level table's row 0 says the same: one table
         lines += ["| level | scripted controller | shipped agent (`--baseline`) |", "|---|---|---|"]
         lines += [f"| 0 | {rate.get('scripted', float('nan')):.0%} | {rate.get('baseline', float('nan')):.0%} |", ""]
     if levels:
@@ -56,7 +56,25 @@ def _results(task: str) -> list[str]:
             f"![learning curve](../../agents/{task}/learning_curve.png)",
             "",
         ]
+        if _cloned(task):
+            lines += [
+                "The level-0 agent is a clone of the scripted controller's demonstrations (`--demos`), and this is "
+                "the curve of its cloning run: its actor learns on a cloning term (alone or beside SAC's), so "
+                "return and success need not move together"
+                + (
+                    " (here the return falls from 100 to −50 while the success holds)."
+                    if task == "FingerSlide"
+                    else "."
+                ),
+                "",
+            ]
     return lines
+
+
+def _cloned(task: str) -> bool:
+    """Whether the shipped level-0 agent of ``task`` was trained on demonstrations (its command's first line)."""
+    command = ROOT / "agents" / task / "command.txt"
+    return command.is_file() and "--demos" in command.read_text().splitlines()[0]
 
 
 def page(env_id: str, first: bool = True) -> str:
