@@ -65,7 +65,8 @@ def test_identified_parameters_reach_the_controller(tmp_path, capsys):
     import numpy as np
 
     import dlrhit_gym.envs  # noqa: F401
-    from dlrhit_gym import Hand, kernel_args
+    from dlrhit_gym import Hand
+    from dlrhit_gym.sim import kernel_args
 
     path = tmp_path / "friction.json"
     main(["identify", "--duration", "3", "--out", str(path), "--json"])

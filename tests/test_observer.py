@@ -7,7 +7,8 @@ import dataclasses
 import numpy as np
 import pytest
 
-from dlrhit_gym import Hand, experiments
+from dlrhit_gym import Hand
+from dlrhit_gym.paper import experiments
 from dlrhit_gym.sim.observer import ekf_initial_state, ekf_update, transition_coefficients
 
 

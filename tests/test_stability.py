@@ -9,7 +9,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from dlrhit_gym import Hand, HandParams, stability
+from dlrhit_gym import Hand, HandParams
+from dlrhit_gym.sim import stability
 from dlrhit_gym.sim.stability import (
     StabilityWarning,
     check_gain_ranges,
