@@ -33,7 +33,7 @@ def _group_norms(norms: dict[str, float]) -> dict[str, float]:
 def test_golden_training_run_is_reproduced(name, tmp_path):
     recorded = json.loads(GOLDEN.read_text())
     was, here = recorded.get("platform"), platform()
-    from dlrhit_gym.extras import set_threads
+    from dlrhit_gym.rl.extras import set_threads
 
     set_threads(1)
     now, want = RUNS[name](tmp_path / name), recorded["runs"][name]

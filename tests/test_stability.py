@@ -1,4 +1,4 @@
-"""The library's knowledge of the stable gains (dlrhit_gym.stability) and the Hand's StabilityWarning."""
+"""The library's knowledge of the stable gains (dlrhit_gym.sim.stability) and the Hand's StabilityWarning."""
 
 from __future__ import annotations
 
@@ -9,8 +9,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from dlrhit_gym import Hand, HandParams, stability
-from dlrhit_gym.stability import (
+from dlrhit_gym import Hand, HandParams
+from dlrhit_gym.sim import stability
+from dlrhit_gym.sim.stability import (
     StabilityWarning,
     check_gain_ranges,
     check_gains,
