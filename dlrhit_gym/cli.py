@@ -353,11 +353,13 @@ def _add_cache(sub) -> argparse.ArgumentParser:
 def _add_bench(sub) -> argparse.ArgumentParser:
     bp = sub.add_parser(
         "bench",
-        help="benchmarks: gains (controller-gain sweep) or throughput (tick and env-step timing)",
+        help="benchmarks: gains (controller-gain sweep), passivity (energy audit) or throughput (timing)",
         description="Run a benchmark; everything after its name goes to it.",
         epilog="benchmarks:\n"
         "  gains       K_x, ξ, B_θ/B, friction compensation, observer, noise and rate sweep: CSV, figures, report\n"
         "              (options: `dlrhit-gym bench gains --help`)\n"
+        "  passivity   energy audit: storage function, port power and the energy the controller adds\n"
+        "              (options: `dlrhit-gym bench passivity --help`)\n"
         "  throughput  one 5 kHz tick and one env step of every task against bare mj_step\n"
         "              (options: `dlrhit-gym bench throughput --help`)\n\n"
         "examples:\n"
@@ -365,7 +367,8 @@ def _add_bench(sub) -> argparse.ArgumentParser:
         "  dlrhit-gym bench gains --replot --out out/gains",
         formatter_class=_raw,
     )
-    bp.add_argument("which", choices=("gains", "throughput"), metavar="BENCHMARK", help="gains or throughput")
+    which = ("gains", "passivity", "throughput")
+    bp.add_argument("which", choices=which, metavar="BENCHMARK", help="gains, passivity or throughput")
     rest = bp.add_argument("rest", nargs=argparse.REMAINDER, help=argparse.SUPPRESS)  # the benchmark's options
     rest.required = False  # (Python 3.11 marks it required, and names it in the error of a bare `bench`)
     return bp
@@ -478,6 +481,8 @@ def _cache(args: argparse.Namespace) -> None:
 def _bench(args: argparse.Namespace):
     if args.which == "gains":
         from .bench.gains import main as bench_main
+    elif args.which == "passivity":
+        from .bench.passivity import main as bench_main
     else:
         from .bench.throughput import main as bench_main
     return bench_main(args.rest)
