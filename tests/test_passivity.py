@@ -11,8 +11,8 @@ import pytest
 from dlrhit_gym import Hand
 from dlrhit_gym.bench import passivity
 from dlrhit_gym.bench.passivity import EnergyMeter, audit_run
-from dlrhit_gym.kinematics import L_INV, joint_compliance
-from dlrhit_gym.params import DISTAL_MAP, HandParams
+from dlrhit_gym.sim.kinematics import L_INV, joint_compliance
+from dlrhit_gym.sim.params import DISTAL_MAP, HandParams
 
 
 def _hand(scene="free", filter_s=None, **kw) -> Hand:

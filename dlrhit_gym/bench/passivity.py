@@ -47,12 +47,12 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from ..experiments import markdown_table
-from ..friction import friction_torque
-from ..hand import Hand
-from ..kinematics import L_INV, finger_fk, fold_distal, gravity_equilibrium_step, joint_compliance, point_jacobian
-from ..params import COUPLING, HandParams
-from ..stability import StabilityWarning
+from ..paper.experiments import markdown_table
+from ..sim.friction import friction_torque
+from ..sim.hand import Hand
+from ..sim.kinematics import L_INV, finger_fk, fold_distal, gravity_equilibrium_step, joint_compliance, point_jacobian
+from ..sim.params import COUPLING, HandParams
+from ..sim.stability import StabilityWarning
 
 SCENARIOS = ("free", "wall", "push_release", "stiffen")
 """free: a 4 mm step of x_d in free space; wall: x_d 3 mm beyond the wall; push_release: a 1 N tip force
@@ -376,8 +376,8 @@ def env_episode(impedance_mode: str = "variable", actor: str = "random", seed: i
 
     import dlrhit_gym.envs  # noqa: F401
 
-    from ..policies import make_actor, policy_file
-    from ..tasks import task_env_kwargs, task_level
+    from ..rl.policies import make_actor, policy_file
+    from ..rl.tasks import task_env_kwargs, task_level
 
     kwargs = {"impedance_mode": impedance_mode} if actor == "random" else task_env_kwargs("FingerPress", None)
     env = gym.make("DLRHit/FingerPress-v0", **kwargs)
