@@ -338,11 +338,11 @@ def _binomial_interval(n: int, p: float, alpha: float = 1e-3) -> tuple[int, int]
 def test_shipped_baseline_reproduces_its_recorded_evaluation(task, folder, capsys, monkeypatch):
     """``agents/<task>/[level-<L>/]evaluation.json`` is what its recorded command prints: the same keys,
     aggregates that are those of its per-episode records, and, run again on its first 10 episodes, the same
-    episodes.  Bit for bit on the recording's platform (evaluation is deterministic); on other versions the same
-    successes but one.  On another CPU with the same versions each episode is run a second time with every
-    action nudged by one ulp: where that moves the return by less than :data:`CHAOS_RTOL`, the episode must give
-    the recorded success and a return within :data:`NUDGE_FACTOR` times the nudge's effect; the chaotic rest must
-    give a success count within the binomial interval of the recorded rate."""
+    episodes.  Bit for bit on the recording's platform (evaluation is deterministic).  Elsewhere each episode is
+    run a second time with every action nudged by one ulp: where that moves the return by less than
+    :data:`CHAOS_RTOL`, the episode must give the recorded success and, on the same versions (another CPU), a
+    return within :data:`NUDGE_FACTOR` times the nudge's effect; the chaotic rest must give a success count
+    within the binomial interval of the recorded rate."""
     from dlrhit_gym.fingerprint import differences, fingerprint
     from dlrhit_gym.rl import evaluation as evaluation_module
 
@@ -363,9 +363,6 @@ def test_shipped_baseline_reproduces_its_recorded_evaluation(task, folder, capsy
     if strict(was, here):
         assert got["episode_returns"] == list(want_r) and got["episode_successes"] == list(want_s)
         return
-    if (was or {}).get("versions") != here["versions"]:  # another build: its fixes as well as its rounding
-        assert np.equal(got["episode_successes"], want_s).sum() >= n - 1, differences(was, here)
-        return
     make_actor = evaluation_module.make_actor
 
     def nudged(*args, **kwargs):
@@ -379,9 +376,10 @@ def test_shipped_baseline_reproduces_its_recorded_evaluation(task, folder, capsy
     r, s = np.array(got["episode_returns"]), np.array(got["episode_successes"])
     calm = moved <= CHAOS_RTOL * np.abs(r)
     where = differences(was, here)
-    tol = NUDGE_FACTOR * moved + 64 * EPS * np.abs(r)
     assert np.all(np.isfinite(r)), where
-    assert np.all(np.abs(r - want_r)[calm] <= tol[calm]), (r[calm], want_r[calm], tol[calm], where)
     assert np.array_equal(s[calm], want_s[calm]), where
+    if (was or {}).get("versions") == here["versions"]:  # another build may also change the physics a little
+        tol = NUDGE_FACTOR * moved + 64 * EPS * np.abs(r)
+        assert np.all(np.abs(r - want_r)[calm] <= tol[calm]), (r[calm], want_r[calm], tol[calm], where)
     lo, hi = _binomial_interval(int((~calm).sum()), recorded["success_rate"])
     assert lo <= s[~calm].sum() <= hi, (s[~calm], recorded["success_rate"], where)
