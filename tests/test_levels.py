@@ -40,9 +40,9 @@ def test_each_level_sets_its_constants_and_keyword_arguments_win(task):
     assert getattr(env, name) == pytest.approx(given)
 
 
-@pytest.mark.parametrize("level", [-1, 3, 1.0, True, "1", None])
+@pytest.mark.parametrize("level", [-1, 4, 1.0, True, "1", None])
 def test_a_level_out_of_range_is_a_value_error_naming_the_range(level):
-    with pytest.raises(ValueError, match=r"level must be an integer from 0 to FingerPressEnv.max_level = 2"):
+    with pytest.raises(ValueError, match=r"level must be an integer from 0 to FingerPressEnv.max_level = 3"):
         gym.make("DLRHit/FingerPress-v0", level=level)
     with pytest.raises(ValueError, match=r"from 0 to FingerReachEnv.max_level = 0, got 1"):
         gym.make("DLRHit/FingerReach-v0", level=1)
@@ -210,7 +210,7 @@ def test_level_on_the_command_line_reaches_the_env_and_the_record(capsys):
     assert _json_line(capsys)["episode_returns"] == got["episode_returns"]
     with pytest.raises(SystemExit) as e:
         main([*argv, "--level", "5"])
-    assert e.value.code == 2 and "from 0 to FingerPressEnv.max_level = 2, got 5" in capsys.readouterr().err
+    assert e.value.code == 2 and "from 0 to FingerPressEnv.max_level = 3, got 5" in capsys.readouterr().err
     with pytest.raises(SystemExit) as e:
         main([*argv, "--level", "1", "--env-kwargs", "level=2"])
     assert e.value.code == 2 and "disagree" in capsys.readouterr().err

@@ -281,6 +281,7 @@ class DLRHitEnv(EnvReadout, gym.Env):
         )
 
         params = with_sensor_noise(params, sensor_noise)
+        params = self._plant_params(params)  # a task's own plant (a spring-mounted surface), checked there
         self._nominal_params = params
         self.hand = Hand(
             scene=self.scene,
@@ -362,6 +363,10 @@ class DLRHitEnv(EnvReadout, gym.Env):
     def target_box(self) -> tuple[np.ndarray, np.ndarray]:
         """The box (lo, hi), each (n,3) [m], that x_d stays in (and that "absolute" mode spans)."""
         return fingertip_box(self.hand)
+
+    def _plant_params(self, params: HandParams) -> HandParams:
+        """The plant's parameters of this task, before the Hand is built (default: ``params``)."""
+        return params
 
     def _setup(self) -> None:
         """Once, after the Hand exists (e.g. look up object ids)."""

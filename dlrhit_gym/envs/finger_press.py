@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .adaptation import draw_log_uniform, is_on, spring_mounted
 from .base import DLRHitEnv
 from .controls import POSITION_BOUND
 from .observations import FORCE_BOUND
@@ -57,6 +58,16 @@ class FingerPressEnv(DLRHitEnv):
     ========================  =============================================================================
 
     ``reset(options={"target_force": F})`` sets F* instead of drawing it.
+
+    Level 3 (adaptation) mounts the wall on a spring along its normal (:class:`~dlrhit_gym.sim.params.SurfaceMount`:
+    a 20 g plate on a slide joint, damping ratio 0.3, 40 mm of travel) whose stiffness k is drawn per episode
+    log-uniform from ``surface_stiffness`` = [300, 20 000] N/m (a foam pad to a stiff spring; the fingertip
+    contact itself, about 60 kN/m, is in series).  k is never in the observation, not even with
+    ``privileged=True`` (whose extras are the contact state, not the task's properties): the policy feels it,
+    from the sensed force against the encoder-based fingertip position within the first contact (1 N more
+    presses a 300 N/m wall 3.3 mm, a 20 000 N/m one 0.07 mm).  ``info["task_params"]`` reports it
+    (``{"surface_stiffness": k}``) for evaluation and analysis only.  The range is checked when the env is
+    built: it must lie within the mount's ``safe_stiffness`` [200, 50 000] N/m (ValueError).
     """
 
     scene = "wall"
@@ -71,6 +82,7 @@ class FingerPressEnv(DLRHitEnv):
     wall_distance = 0.011  # m, nominal pad–wall distance (the paper's Fig. 3)
     wall_shift = 0.004  # m, ± along the normal
     max_tilt = np.deg2rad(15.0)
+    surface_stiffness = (0.0, 0.0)  # N/m, the wall's spring mount (log-uniform); (0, 0): a rigid wall
     tally_components = ("hold_estimate", "peak_force_estimate")
     parameters = {
         "force_range": "target normal force F* drawn from [N]",
@@ -80,6 +92,7 @@ class FingerPressEnv(DLRHitEnv):
         "wall_distance": "nominal pad–wall distance at reset [m] (Fig. 3)",
         "wall_shift": "wall shifted by up to ± this along its normal [m]",
         "max_tilt": "wall tilted by up to this [rad]",
+        "surface_stiffness": "the wall's spring mount: stiffness drawn log-uniform from [N/m]; (0, 0): rigid",
     }
     # Levels: the target comes closer to the force limit, so the approach and the force ramp must not overshoot
     # (the scripted press, integrating the force error at gain 0.5, overshoots F* = 5-7.5 N by 2.1-2.8 N),
@@ -88,11 +101,25 @@ class FingerPressEnv(DLRHitEnv):
         {},
         {"force_range": (3.0, 6.5)},
         {"force_range": (5.0, 7.5), "wall_shift": 0.006, "max_tilt": float(np.deg2rad(25.0))},
+        # adaptation: level 2's wall on a spring of unseen stiffness, and 2.4 s of the 3 s to hold F*: the press
+        # must reach F* within about 0.6 s of the reset.  A soft wall wants x_d far beyond the contact at once, a
+        # stiff one overshoots the 8 N limit with the same depth (benchmarks/results/adaptation)
+        {
+            "force_range": (5.0, 7.5),
+            "wall_shift": 0.006,
+            "max_tilt": float(np.deg2rad(25.0)),
+            "hold_seconds": 2.4,
+            "surface_stiffness": (300.0, 20_000.0),
+        },
     )
     # side-on to the wall (whose normal is about world +x): the pad, the wall face and the contact in view
     camera_config = {"lookat": (0.15, 0.04, 0.135), "distance": 0.15, "azimuth": 90.0, "elevation": -10.0}
 
+    def _plant_params(self, params):
+        return spring_mounted(params, self.surface_stiffness)
+
     def _setup(self):
+        self.task_params: dict[str, float] = {}
         self._tip_body = self.hand.index.distal_body[0]
         self._tip_len = self.hand.params.geometry.distal_length
         self._tip_radius = self.hand.params.geometry.tip_radius
@@ -117,6 +144,9 @@ class FingerPressEnv(DLRHitEnv):
             if not self.posture_collides(q_now, clearance=0.003):
                 break
         self.surface_point, self.surface_normal = point, n
+        if is_on(self.surface_stiffness):  # level 3: the wall's spring, unseen
+            self.task_params = {"surface_stiffness": draw_log_uniform(rng, self.surface_stiffness)}
+            h.set_surface_stiffness(self.task_params["surface_stiffness"])
         self.target_force = float(rng.uniform(*self.force_range))
         if options and "target_force" in options:
             self.target_force = float(options["target_force"])
@@ -190,4 +220,6 @@ class FingerPressEnv(DLRHitEnv):
             "target_force": fs,
             "gap": gap,
         }
+        if self.task_params:
+            info["task_params"] = dict(self.task_params)  # for evaluation only: never in the observation
         return float(reward), False, info

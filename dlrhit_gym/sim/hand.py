@@ -128,6 +128,7 @@ class Hand(HandCommands, HandReadings):
         self._sensordata = self.data.sensordata  # a view of MjData (its arrays never move)
         self._tip_force_rows = self.index.tip_force_adr[:, None] + np.arange(3)
         self._surface_mocap = self.model.body("surface").mocapid[0] if scene in SURFACE_SCENES else -1
+        self._mount = self.model.joint("surface_spring").id if params.mount and scene in SURFACE_SCENES else -1
         self._noise = TorqueNoise(np.random.default_rng(seed), 3 * len(self.fingers))
         self._seed = seed
         self._records: list[RunRecord] | None = None
@@ -241,6 +242,24 @@ class Hand(HandCommands, HandReadings):
         if np.any(gain <= -1.0):
             raise ValueError(f"gain_error must be > -1 (a sensor reading (1 + gain_error) τ), got {gain!r}")
         self._torque_sensor_errors = (gain, off)
+
+    def set_surface_stiffness(self, stiffness: float) -> None:
+        """The stiffness [N/m] of the spring under a mounted surface (``params.mount``, a
+        :class:`~dlrhit_gym.sim.params.SurfaceMount`), its damping 2 ζ √(k m) with the mount's ζ and plate mass;
+        from now on.  ValueError without a mount or outside the mount's ``safe_stiffness``."""
+        mount = self.params.mount
+        if self._mount < 0 or mount is None:
+            raise ValueError("this hand's surface has no spring: build it with params.mount (a SurfaceMount)")
+        lo, hi = mount.safe_stiffness
+        k = float(stiffness)
+        if not lo <= k <= hi:
+            raise ValueError(f"surface stiffness must lie in the mount's safe range [{lo:g}, {hi:g}] N/m, got {k!r}")
+        self.model.jnt_stiffness[self._mount] = k
+        self.model.dof_damping[self.model.jnt_dofadr[self._mount]] = 2.0 * mount.damping_ratio * np.sqrt(k * mount.mass)
+
+    def surface_deflection(self) -> float:
+        """How far the mounted surface is pushed in along its normal from its rest [m] (0 without a mount)."""
+        return -float(self.data.qpos[self.model.jnt_qposadr[self._mount]]) if self._mount >= 0 else 0.0
 
     def set_surface(self, point, normal) -> None:
         """Move the scene's surface so that it passes through ``point`` with unit ``normal`` (world)."""

@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .params import CONTACT_PRIORITY, COUPLING, FINGERS, ContactSpec, HandParams
+from .params import CONTACT_PRIORITY, COUPLING, FINGERS, ContactSpec, HandParams, SurfaceMount
 
 MOTORS: tuple[str, ...] = ("middle", "a", "b")
 """Motor coordinates in the order of the rows of L."""
@@ -37,6 +37,30 @@ def _contact(kind: str, c: ContactSpec) -> str:
         f'priority="{CONTACT_PRIORITY[kind]}" condim="{c.condim}" solref="{_v(c.solref)}" '
         f'solimp="{_v(c.solimp)}" friction="{_v(c.friction)}"'
     )
+
+
+def _surface(pos: str, size: str, rgba: str, contact: str, mount: SurfaceMount | None) -> str:
+    """The mocap body ``surface`` with its box geom ``surface`` (top face at the body's origin); with a
+    ``mount`` the box sits on a plate body ``surface_plate``, on the slide joint ``surface_spring`` along the
+    local normal (+z), with its stiffness, damping, mass and a stop ``travel`` behind its rest."""
+    half = size.split()[2]
+    geom = f'<geom name="surface" type="box" size="{size}" pos="0 0 -{half}" rgba="{rgba}"\n            {contact}/>'
+    site = '<site name="surface" size="0.003" rgba="0 0 1 1"/>'
+    if mount is None:
+        return f'\n    <body name="surface" mocap="true" pos="{pos}">\n      {geom}\n      {site}\n    </body>'
+    m, k = mount.mass, mount.stiffness
+    b = 2.0 * mount.damping_ratio * np.sqrt(k * m)
+    i = m * 1e-4  # kg·m², a thin plate of about 2 cm (it only slides)
+    return f"""
+    <body name="surface" mocap="true" pos="{pos}">
+      {site}
+      <body name="surface_plate" gravcomp="1">
+        <joint name="surface_spring" type="slide" axis="0 0 1" stiffness="{k:.9g}" damping="{b:.9g}"
+               range="{-mount.travel:.9g} {mount.travel:.9g}"/>
+        <inertial pos="0 0 -{half}" mass="{m:.9g}" diaginertia="{i:.9g} {i:.9g} {i:.9g}"/>
+        {geom}
+      </body>
+    </body>"""
 
 
 def _mat2quat(r: np.ndarray) -> np.ndarray:
@@ -205,24 +229,15 @@ def scene_xml(scene: str, p: HandParams | None = None) -> str:
     """
     if scene not in SCENES:
         raise ValueError(f"scene must be one of {SCENES}, got {scene!r}")
-    c = (p or HandParams()).contact
+    c, mount = (p or HandParams()).contact, (p or HandParams()).mount
     surface = _contact(scene, getattr(c, scene)) if scene in ("wall", "table") else ""
     obj = _contact("object", c.object)
     extra = ""
     if scene == "wall":
-        extra = f"""
-    <body name="surface" mocap="true" pos="0.1 0 0">
-      <geom name="surface" type="box" size="0.015 0.015 0.005" pos="0 0 -0.005" rgba="0.5 0.6 0.8 1"
-            {surface}/>
-      <site name="surface" size="0.003" rgba="0 0 1 1"/>
-    </body>"""
+        extra = _surface("0.1 0 0", "0.015 0.015 0.005", "0.5 0.6 0.8 1", surface, mount)
     elif scene == "table":
-        extra = f"""
-    <body name="surface" mocap="true" pos="0.1 0 0.05">
-      <geom name="surface" type="box" size="0.12 0.12 0.01" pos="0 0 -0.01" rgba="0.55 0.45 0.35 1"
-            {surface}/>
-      <site name="surface" size="0.003" rgba="0 0 1 1"/>
-    </body>
+        extra = _surface("0.1 0 0.05", "0.12 0.12 0.01", "0.55 0.45 0.35 1", surface, mount)
+        extra += f"""
     <body name="object_sphere" pos="0.1 0 0.075">
       <freejoint name="object_sphere"/>
       <geom name="object_sphere" type="sphere" size="0.025" mass="0.05" rgba="0.8 0.3 0.3 1"

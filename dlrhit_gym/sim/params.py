@@ -250,6 +250,24 @@ CONTACT_PRIORITY = {"finger": 0, "wall": 1, "table": 1, "object": 2}
 
 
 @dataclass(frozen=True)
+class SurfaceMount:
+    """A surface on a spring: the plate of the "wall" or "table" scene on a slide joint along its normal, for
+    the adaptation levels (FingerPress and FingerSlide, ``level=3``), a test rig chosen here [E] (a plate on
+    a linear guide with a coil spring, a compliant surface).  Without a mount (``HandParams.mount`` None) the
+    surface is rigid and the scenes are those of ``assets/``.  The task draws the spring's stiffness per episode
+    (:meth:`~dlrhit_gym.Hand.set_surface_stiffness`) within :attr:`safe_stiffness`."""
+
+    mass: float = 0.02  # kg of the moving plate (its weight compensated: gravcomp) [E]
+    damping_ratio: float = 0.3  # of the plate alone on its spring: damping 2 ζ √(k m) [E]
+    travel: float = 0.04  # m, the plate's stop behind its rest (a joint limit) [E]
+    stiffness: float = 1000.0  # N/m until the task sets one [E]
+    # N/m where the plate is resolved and held: √(k/m) · 0.2 ms ≤ 0.32 at the top (the explicit spring of the
+    # 5 kHz physics step stays accurate); at the bottom the 8 N force limit of FingerPress deflects it 40 mm,
+    # its travel [E]
+    safe_stiffness: tuple[float, float] = (200.0, 50_000.0)
+
+
+@dataclass(frozen=True)
 class RollerParams:
     """The roller of the "roller" scene (``DLRHit/HandTurn-v0``) at its defaults [E] (a test fixture chosen
     here, no published rig): a solid cylinder on a hinge along world y under the index, middle and ring
@@ -278,3 +296,4 @@ class HandParams:
     posture: ScenePosture = field(default_factory=ScenePosture)
     contact: ContactParams = field(default_factory=ContactParams)
     roller: RollerParams = field(default_factory=RollerParams)
+    mount: SurfaceMount | None = None  # a spring-mounted surface (the adaptation levels); None: rigid
