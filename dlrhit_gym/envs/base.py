@@ -80,6 +80,7 @@ import numpy as np
 from gymnasium import spaces
 
 from ..sim.arrays import all_finite
+from ..sim.faults import SensorFaultDetected
 from ..sim.hand import ContactSamples, Hand, SimulationUnstable
 from ..sim.params import DISTAL_MAP, HandParams
 from ..sim.workspace import CollisionCheck, fingertip_box, joint_limits
@@ -94,6 +95,7 @@ from .arguments import (
     with_sensor_noise,
 )
 from .controls import CONTROLS, ImpedanceActionMap, make_control
+from .faults import FaultSchedule, check_sensor_faults
 from .observations import observation_layout
 from .randomization import ModelRandomizer
 from .readout import EnvReadout
@@ -141,6 +143,9 @@ class DLRHitEnv(EnvReadout, gym.Env):
         (lookat, distance, azimuth, elevation).
     show_command : draw the impedance command into rendered frames: x_d joined to the fingertip, K_x as an
         ellipsoid around it, and the true and sensed contact forces as arrows (:mod:`.rendering`); default False.
+    sensor_faults : None (default) | a fault kind | a list of kinds ("stuck", "dropout", "spike", "offset",
+        "encoder"): one fault per episode and the hand's fault monitor, which ends the episode (``truncated``,
+        ``info["fault"]``) when it flags a reading (:mod:`dlrhit_gym.envs.faults`).
     level : the task's level of difficulty, 0 (the task as stated, the default) to the class's ``max_level``;
         each level is a set of the task's constants (its Levels table); keyword arguments beside it win.
     """
@@ -225,6 +230,7 @@ class DLRHitEnv(EnvReadout, gym.Env):
         height: int = 480,
         camera=None,
         show_command: bool = False,
+        sensor_faults=None,
         level: int = 0,
         **task_kwargs,
     ):
@@ -281,6 +287,8 @@ class DLRHitEnv(EnvReadout, gym.Env):
         )
 
         params = with_sensor_noise(params, sensor_noise)
+        kinds = check_sensor_faults(sensor_faults)
+        self._fault_schedule = None if kinds is None else FaultSchedule(kinds)
         self._nominal_params = params
         self.hand = Hand(
             scene=self.scene,
@@ -292,6 +300,7 @@ class DLRHitEnv(EnvReadout, gym.Env):
             params=params,
             stiffness_compensation=bool(stiffness_compensation),
             friction_params=friction_params,
+            fault_monitor=kinds is not None,
         )
         self.fingers = self.hand.fingers
         self.n = self.hand.n
@@ -340,6 +349,7 @@ class DLRHitEnv(EnvReadout, gym.Env):
             self.model, self.data, render_mode, self.width, self.height, camera, self.camera_config
         )
         self._unstable: str | None = None
+        self._fault: dict | None = None  # info["fault"] of the episode's flagged reading
         self._needs_reset = True
         self._last_obs = np.zeros(self.obs_size)
         self._last_reward = 0.0
@@ -465,7 +475,7 @@ class DLRHitEnv(EnvReadout, gym.Env):
         self.hand.params = params
         hand_seed = int(rng.integers(2**63 - 1))
         self.hand.reset(seed=hand_seed, posture=self._reset_posture(rng))
-        self._unstable = None
+        self._unstable = self._fault = None
         self._needs_reset = False
         self._steps = 0
         # initial command: hold where the hand rests, with the fixed (or initial) stiffness
@@ -476,6 +486,10 @@ class DLRHitEnv(EnvReadout, gym.Env):
         self.controller.reset(self.hand.target, k, xi)
         self._forces = self.true_tip_forces()
         self._sensed_surface_force = self.hand.estimated_tip_force(self._sample_normals)
+        if self._fault_schedule is not None:
+            self._fault_schedule.reset(self.hand, hand_seed, options, self.episode_seconds)
+        elif options and "sensor_fault" in options:
+            raise ValueError("options['sensor_fault'] needs an env made with sensor_faults=... (the monitor)")
 
     def step(self, action):
         if self._needs_reset:
@@ -483,7 +497,7 @@ class DLRHitEnv(EnvReadout, gym.Env):
         a = self._check_action(action)
         if self._unstable is not None:
             info = self._info({**self._last_task_info, "is_success": False}, finite=False)
-            info["sim_unstable"] = self._unstable
+            info.update({"sim_unstable": self._unstable} if self._fault is None else {"fault": self._fault})
             return _copy_obs(self._last_obs), self._last_reward, False, True, info
         self._apply_action(a)
         self._before_step()
@@ -500,6 +514,12 @@ class DLRHitEnv(EnvReadout, gym.Env):
             self._unstable = e.reason
             info = self._info({**self._last_task_info, "is_success": False}, finite=False)
             info["sim_unstable"] = e.reason
+            return _copy_obs(self._last_obs), self._last_reward, False, True, info
+        except SensorFaultDetected as e:  # the monitor stopped the step at the flagged tick
+            self._unstable, self._fault = "sensor fault", self._fault_schedule.detected(e.report)
+            self._forces = self.true_tip_forces()
+            info = self._info({**self._last_task_info, "is_success": False}, finite=False)
+            info["fault"] = self._fault
             return _copy_obs(self._last_obs), self._last_reward, False, True, info
         self._steps += 1
         self._track()

@@ -59,6 +59,8 @@ class EnvReadout:
                 if not np.all(np.isfinite(info[k])):
                     info[k] = np.nan_to_num(info[k], nan=0.0, posinf=0.0, neginf=0.0)
         info.update(task_info)
+        if self._fault_schedule is not None:
+            info.update(self._fault_schedule.info())
         info["is_success"] = bool(info.get("is_success", False))
         return info
 

@@ -18,6 +18,7 @@ import mujoco
 import numpy as np
 from numba import njit, types
 
+from .faults import fault_tick
 from .force_estimate import force_estimates
 from .friction import friction_torque
 from .impedance import cartesian_inertia, double_diagonalization, impedance_torque, torque_loop
@@ -106,7 +107,7 @@ mj_step = types.ExternalFunction("mj_step", types.void(types.int64, types.int64)
 mj_forward = types.ExternalFunction("mj_forward", types.void(types.int64, types.int64))
 
 MODE_IMPEDANCE, MODE_JOINT_POSITION, MODE_MOTOR_TORQUE = 0, 1, 2
-STATUS_OK, STATUS_UNSTABLE, STATUS_MUJOCO_WARNING = 0, 1, 2
+STATUS_OK, STATUS_UNSTABLE, STATUS_MUJOCO_WARNING, STATUS_SENSOR_FAULT = 0, 1, 2, 3
 BAD_WARNINGS = np.array([int(getattr(mujoco.mjtWarning, f"mjWARN_BAD{x}")) for x in ("QACC", "QVEL", "QPOS")])
 """MuJoCo's warnings that it raises when it resets a diverged state (bad qacc, qvel, qpos)."""
 VELOCITY_LIMIT = 1e3  # rad/s or m/s: beyond this on any dof the simulation is declared unstable (a free
@@ -281,10 +282,11 @@ def _sample(samples, k, plant, st, ch, const):
 
 
 @njit(cache=True, nogil=True)  # releases the GIL: hands in threads step in parallel (envs.vector)
-def run_ticks(n_ticks, noise, plant, ch, const, cmd, st, log, samples):
+def run_ticks(n_ticks, noise, plant, ch, const, cmd, st, log, samples, faults):
     """Advance ``n_ticks`` control ticks of ``plant.n_sub`` physics steps each, then ``mj_forward`` the final
     state; returns (status, ticks done): STATUS_UNSTABLE at a runaway velocity, STATUS_MUJOCO_WARNING when MuJoCo
-    reset a diverged state during the run (one of :data:`BAD_WARNINGS`).
+    reset a diverged state during the run (one of :data:`BAD_WARNINGS`), STATUS_SENSOR_FAULT when the fault
+    monitor flagged a reading (``faults``: :class:`~dlrhit_gym.sim.faults.Faults`; the tick is not simulated).
 
     ``noise`` (n_ticks, 3n): torque-sensor noise; ``plant`` :class:`Plant`, ``ch`` the controller's
     :class:`~dlrhit_gym.sim.kinematics.ChainArrays`, ``const`` :class:`Constants`, ``cmd`` :class:`Command`,
@@ -365,6 +367,7 @@ def run_ticks(n_ticks, noise, plant, ch, const, cmd, st, log, samples):
     st_xd = st.xd
     st_xi = st.xi
     ch_mass, ch_inertia, ch_gravity = ch.mass, ch.inertia, ch.gravity
+    faults_on = faults.monitor or faults.fault[0] != 0
     n = plant_motor_qpos.shape[0]
     nm = 3 * n
     latency = st_command_queue.shape[0]
@@ -405,6 +408,9 @@ def run_ticks(n_ticks, noise, plant, ch, const, cmd, st, log, samples):
                 st_tau_s[i] = plant_torque_gain[i] * (plant_spring_stiffness[i] * (th - lq)) + plant_torque_offset[i]
                 st_tau_s[i] += noise[t, i]
                 theta_meas[i] = quantize(th, const_encoder_resolution)
+        if faults_on and fault_tick(faults, st_tau_s, theta_meas, st_tau_m_last, const_dt, const_sign_band):
+            mj_forward(plant_model_address, plant_data_address)
+            return STATUS_SENSOR_FAULT, t
         # --- observer (31)–(37) or finite differences
         if const_use_ekf:
             ekf_update(

@@ -24,7 +24,7 @@ from contextlib import contextmanager
 import mujoco
 import numpy as np
 
-from . import _kernel, kernel_args, stability
+from . import _kernel, faults, kernel_args, stability
 from .arrays import all_finite, as_float_array, diagonal_matrices, norm  # noqa: F401  (0.1.0 had them here)
 from .friction import FrictionParams, load_friction_params
 from .hand_commands import MAX_SPRING_SHARE, HandCommands  # noqa: F401  (MAX_SPRING_SHARE: as in 0.1.0)
@@ -61,6 +61,10 @@ class Hand(HandCommands, HandReadings):
     stiffness_compensation : (beyond the paper) command the motor-side stiffness
         K′ = (K_x⁻¹ − J C Jᵀ)⁻¹, C = (LᵀKL)⁻¹ the joint springs' compliance, so that the fingertip feels K_x
         instead of K_x in series with the springs; see :meth:`set_target`.
+    fault_monitor : check every sensor reading in the loop (:mod:`~dlrhit_gym.sim.faults`: range, encoder rate,
+        flatline, torque–encoder consistency); a flagged reading stops the run at its tick and raises
+        :class:`~dlrhit_gym.sim.faults.SensorFaultDetected` (:attr:`sensor_fault` holds the report; reset after).
+        :meth:`inject_sensor_fault` schedules a fault (with or without the monitor).
     """
 
     def __init__(
@@ -75,6 +79,7 @@ class Hand(HandCommands, HandReadings):
         perfect_sensors: bool | None = None,
         friction_params: list[FrictionParams] | str | os.PathLike | None = None,
         stiffness_compensation: bool = False,
+        fault_monitor: bool = False,
     ):
         if scene not in SCENES:
             raise ValueError(f"scene must be one of {SCENES}, got {scene!r}")
@@ -97,6 +102,7 @@ class Hand(HandCommands, HandReadings):
         self.observer = observer
         self.friction_compensation = bool(friction_compensation)
         self.stiffness_compensation = bool(stiffness_compensation)
+        self.fault_monitor = bool(fault_monitor)
         self.control_hz = control_hz
         self.n_sub = int(round(n_sub))
         self.dt = 1.0 / control_hz
@@ -212,6 +218,9 @@ class Hand(HandCommands, HandReadings):
         # the kernel's named tuples: the plant's springs as they are at reset, the state arrays of this reset
         self._plant, self._state = kernel_args.plant(self), kernel_args.state(self)
         self._constants = None  # built at the next run from the params then (a new params object rebuilds it)
+        self.sensor_fault: faults.FaultReport | None = None  # what the monitor flagged (None: nothing)
+        self.injected_fault: faults.SensorFault | None = None
+        self._faults = faults.kernel_faults(self, self.fault_monitor)
         if self.scene in SURFACE_SCENES:
             self._place_default_surface()
 
@@ -257,6 +266,16 @@ class Hand(HandCommands, HandReadings):
         self.data.mocap_quat[self._surface_mocap] = quat
         mujoco.mj_forward(self.model, self.data)
         self.surface = Surface(point.copy(), normal.copy())
+
+    def inject_sensor_fault(self, fault: faults.SensorFault | None) -> None:
+        """Schedule ``fault`` (a :class:`~dlrhit_gym.sim.faults.SensorFault` with its sensor and magnitude; None:
+        clear) in this episode, replacing any other; :meth:`reset` clears it."""
+        if fault is not None and not isinstance(fault, faults.SensorFault):
+            raise ValueError(f"fault must be a SensorFault or None, got {fault!r}")
+        code = np.zeros(4, dtype=np.int64) if fault is None else faults.fault_code(self, fault)
+        self._faults.fault[:] = code
+        self._faults.value[:] = (0.0 if fault is None else fault.magnitude or 0.0), 0.0
+        self.injected_fault = fault
 
     # ------------------------------------------------------------------ simulation
     def run(self, duration: float, record: bool = False) -> Trace | None:
@@ -319,6 +338,8 @@ class Hand(HandCommands, HandReadings):
     def _advance(self, duration, record: bool, sample_every: int, normals=None) -> tuple[Trace | None, ContactSamples]:
         if self.unstable_reason is not None:
             raise SimulationUnstable(f"simulation is unstable ({self.unstable_reason}); call reset()")
+        if self.sensor_fault is not None:
+            raise faults.SensorFaultDetected(self.sensor_fault)
         start = None
         if self._records is not None:
             start = mujoco.MjData(self.model)
@@ -357,11 +378,25 @@ class Hand(HandCommands, HandReadings):
                 np.zeros((n_log, self.n, len(_kernel.FINGER_LOG), 3)),
             )
         t0 = d.time
-        args = (n_ticks, noise, self._plant, self._chains, self._constants, cmd, self._state, log, samples)
+        args = (
+            n_ticks,
+            noise,
+            self._plant,
+            self._chains,
+            self._constants,
+            cmd,
+            self._state,
+            log,
+            samples,
+            self._faults,
+        )
         if self._run_ticks is None:  # every argument keeps its type (C-contiguous float64/int64 arrays)
             self._run_ticks = _kernel.entry_point(args)
         with _kernel.PROFILER_CLOCK:  # paused: MuJoCo's profiler clock costs up to 13 % of an mj_step
             status, done = self._run_ticks(*args)  # ends with mj_forward: the data describe the final state
+        if status == _kernel.STATUS_SENSOR_FAULT:
+            self.sensor_fault = faults.read_report(self, self._faults)
+            raise faults.SensorFaultDetected(self.sensor_fault)
         if status:  # not STATUS_OK
             if status == _kernel.STATUS_UNSTABLE:
                 self.unstable_reason = f"a velocity above {_kernel.VELOCITY_LIMIT:g} rad/s (m/s) or not finite"

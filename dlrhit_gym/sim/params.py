@@ -266,6 +266,23 @@ class RollerParams:
 
 
 @dataclass(frozen=True)
+class FaultMonitorParams:
+    """What the sensor-fault monitor assumes (:mod:`dlrhit_gym.sim.faults` derives every threshold from these
+    and the numbers above; its docstring gives each derivation).  The envelope of a healthy plant is that of the
+    envs' domain randomisation (a test checks that it covers ``RANDOMIZATION`` and ``SENSOR_RANDOMIZATION``)."""
+
+    false_alarm: float = 1e-9  # probability per check, sensor and tick that noise alone trips a check (a choice)
+    residual_bandwidth: float = 200.0  # rad/s, triple pole of the torque-consistency observer (a choice: 5 ms
+    # against the encoder's quantization noise, which grows with the bandwidth cubed)
+    friction_uncertainty: float = 0.5  # the plant's motor friction within ±50 % of its nominal value [E]
+    stiffness_uncertainty: float = 0.2  # the plant's transmission stiffness within ±20 % of its nominal value [E]
+    torque_gain_error: float = 0.03  # |gain error| of a healthy torque sensor [E]
+    torque_offset: float = 0.005  # N·m, |offset| of a healthy torque sensor [E]
+    noise_factor: tuple[float, float] = (0.5, 2.0)  # torque-sensor noise within these factors of its nominal [E]
+    adc_bits: int = 16  # the torque sensor's ADC over its range (the length of a flat run) [E]
+
+
+@dataclass(frozen=True)
 class HandParams:
     """All parameters of one simulated hand; override with ``dataclasses.replace``."""
 
@@ -278,3 +295,4 @@ class HandParams:
     posture: ScenePosture = field(default_factory=ScenePosture)
     contact: ContactParams = field(default_factory=ContactParams)
     roller: RollerParams = field(default_factory=RollerParams)
+    fault_monitor: FaultMonitorParams = field(default_factory=FaultMonitorParams)
