@@ -8,7 +8,9 @@ from pathlib import Path
 
 import numpy as np
 
-from .rl.tasks import ALGOS, TASKS, task_name
+from .rl.backends import ALGOS as TRAIN_ALGOS
+from .rl.backends import BACKENDS
+from .rl.tasks import TASKS, task_name
 
 TASK_HELP = f"{', '.join(TASKS)}, or its Gymnasium id DLRHit/<task>-v0 (dlrhit_gym:DLRHit/<task>-v0 too)"
 
@@ -178,7 +180,13 @@ def _add_train(sub) -> argparse.ArgumentParser:
         formatter_class=_raw,
     )
     _add_task(tp)
-    tp.add_argument("--algo", default="sac", choices=ALGOS, help="sac (default; + HER for HandReach) or ppo")
+    tp.add_argument(
+        "--algo",
+        default="sac",
+        choices=TRAIN_ALGOS,
+        help="sac (default; + HER for HandReach), tqc, crossq (SBX only: the jax extra) or ppo",
+    )
+    _add_train_learner(tp)
     tp.add_argument(
         "--steps", type=_positive, default=None, help="environment steps, all envs together (default: the config's)"
     )
@@ -217,6 +225,22 @@ def _add_train(sub) -> argparse.ArgumentParser:
     )
     tp.add_argument("--no-progress", action="store_true", help="no progress bar (e.g. for log files)")
     return tp
+
+
+def _add_train_learner(tp: argparse.ArgumentParser) -> None:
+    """``train``'s choice of library and of the overlap."""
+    tp.add_argument(
+        "--backend",
+        default="auto",
+        choices=BACKENDS,
+        help="the library that trains: sb3 (torch), sbx (JAX, pip install 'dlrhit-gym[jax]') or auto (default: "
+        "SBX where installed and the recipe allows, SB3 otherwise; the log says which); the shipped agents: sb3",
+    )
+    tp.add_argument(
+        "--overlap",
+        action="store_true",
+        help="SBX: the env steps with the policy of update t-1 while a thread runs update t (deterministic)",
+    )
 
 
 def _add_train_demos_and_seeds(tp: argparse.ArgumentParser) -> None:
@@ -434,6 +458,8 @@ def _train(args: argparse.Namespace) -> None:
         "residual_base": dict(args.residual_base) if args.residual_base else None,
         "env_kwargs": _env_kwargs(args),
         "fused_adam": args.fused_adam,
+        "backend": args.backend,
+        "overlap": args.overlap,
         "algo_kwargs": None if args.gradient_steps is None else {"gradient_steps": args.gradient_steps},
     }
     if args.seeds:

@@ -69,7 +69,7 @@ def sac(out: Path) -> dict[str, str]:
     """SAC on FingerPress (the tallies scaled by their bounds, observations standardised)."""
     from dlrhit_gym.rl.training import train
 
-    return fingerprint(train("FingerPress", "sac", out=out, command="golden", **RUN))
+    return fingerprint(train("FingerPress", "sac", out=out, command="golden", backend="sb3", **RUN))
 
 
 def sac_with_demonstrations(out: Path) -> dict[str, str]:

@@ -37,6 +37,7 @@ def _smoke_train(task: str, algo: str, out):
         progress_bar=False,
         algo_kwargs=SMOKE[algo],
         command="pytest",
+        backend="sb3",  # the SB3 path (auto takes SBX where the jax extra is installed: tests/test_training_jax.py)
     )
 
 
@@ -145,6 +146,7 @@ def test_short_cli_run_evaluates_checkpoints_and_reports(tmp_path, capsys):
     its end), checkpoints with the observation statistics, and ends with the success rate and return."""
     out = tmp_path / "run"
     argv = ["train", "DLRHit/FingerReach-v0", "--steps", "200", "--eval-episodes", "1", "--no-progress"]
+    argv += ["--backend", "sb3"]
     argv += ["--env-kwargs", "success_distance=0.003"]
     assert main([*argv, "--out", str(out)]) == 0
     lines = capsys.readouterr().out.strip().splitlines()
@@ -179,6 +181,7 @@ def test_gradient_steps_keep_one_update_per_env_step_over_several_envs(tmp_path,
     from stable_baselines3 import SAC
 
     argv = ["train", "FingerReach", "--steps", "20", "--n-envs", "2", "--eval-episodes", "1", "--no-progress"]
+    argv += ["--backend", "sb3"]
     assert main([*argv, "--out", str(tmp_path / "a")]) == 0
     assert (
         "SAC: 0.5 gradient steps per env step over the 2 envs; --gradient-steps 2 makes it 1" in capsys.readouterr().out
@@ -195,7 +198,7 @@ def test_gradient_steps_keep_one_update_per_env_step_over_several_envs(tmp_path,
 def test_the_last_evaluation_and_checkpoint_are_at_the_end(tmp_path):
     out = train(
         "FingerPress", "sac", steps=150, out=tmp_path, eval_every=100, eval_episodes=1, progress_bar=False,
-        algo_kwargs=SMOKE["sac"], command="pytest",
+        algo_kwargs=SMOKE["sac"], command="pytest", backend="sb3",
     )  # fmt: skip
     assert np.load(out / "evaluations.npz")["timesteps"].tolist() == [100, 150]
     assert sorted(p.name for p in (out / "checkpoints").glob("*.zip")) == ["model_100_steps.zip", "model_150_steps.zip"]
@@ -285,7 +288,7 @@ def test_adam_kernels_make_sb3s_updates_bit_for_bit_or_rounded_differently(tmp_p
     defaults = PPO("MlpPolicy", env, device="cpu", n_steps=8, batch_size=8, **plan.hyper).policy.optimizer.defaults
     assert defaults["eps"] == 1e-5 and defaults["foreach"]
     kw = {"steps": 96, "seed": 0, "eval_every": 96, "eval_episodes": 1, "progress_bar": False, "command": "pytest"}
-    out = train("FingerReach", "sac", out=tmp_path, algo_kwargs=SMOKE["sac"], fused_adam=True, **kw)
+    out = train("FingerReach", "sac", out=tmp_path, algo_kwargs=SMOKE["sac"], fused_adam=True, backend="sb3", **kw)
     model = SAC.load(out / "model.zip", device="cpu")
     assert model.actor.optimizer.defaults["fused"] and model.critic.optimizer.defaults["fused"]
     assert any("fused Adam" in n for n in json.loads((out / "summary.json").read_text())["notes"])

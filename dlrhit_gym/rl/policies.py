@@ -13,13 +13,19 @@ from pathlib import Path
 import gymnasium as gym
 
 from ..envs.residual import RESIDUAL_FILE, Residual, ResidualAction, check_offset, check_scale
+from .backends import SBX_ALGOS, configure_xla, saved_model, sbx_class
 from .extras import require_sb3
 from .tasks import ALGOS, NORMALIZATION_FILE, TASKS, baseline_path, env_id, load_config, shipped_levels, task_name
 
 
-def algo_class(algo: str, purpose: str = "a trained policy"):
-    """SB3's class of ``algo`` ("sac" or "ppo"; ValueError otherwise), or
-    :class:`~dlrhit_gym.rl.extras.MissingDependency` naming the rl extra for ``purpose``."""
+def algo_class(algo: str, purpose: str = "a trained policy", backend: str = "sb3"):
+    """SB3's class of ``algo`` ("sac" or "ppo"; ValueError otherwise), or with ``backend`` "sbx" SBX's ("sac",
+    "tqc", "crossq"); :class:`~dlrhit_gym.rl.extras.MissingDependency` naming the extra for ``purpose``."""
+    if backend == "sbx":
+        if algo not in SBX_ALGOS:
+            raise ValueError(f"SBX's algo must be one of {SBX_ALGOS}, got {algo!r}")
+        require_sb3(purpose)
+        return sbx_class(algo)
     if algo not in ALGOS:
         raise ValueError(f"algo must be one of {ALGOS}, got {algo!r}")
     require_sb3(purpose)
@@ -155,6 +161,10 @@ def make_actor(task: str, env: gym.Env, policy: Path | None, env_kwargs: dict) -
 
         scripted = scripted_policy(env)
         return Actor(scripted, scripted.reset)
+    backend, saved_algo = saved_model(policy)
+    if backend == "sbx":
+        configure_xla(1)  # acting with a small network: XLA on one thread
+        algo_class(saved_algo, f"the SBX model {policy}", "sbx")  # MissingDependency naming the jax extra
     from stable_baselines3.common.base_class import BaseAlgorithm
     from stable_baselines3.common.save_util import load_from_zip_file
 
@@ -172,7 +182,8 @@ def make_actor(task: str, env: gym.Env, policy: Path | None, env_kwargs: dict) -
     seen = env if residual is None else ResidualAction(env, **residual)  # what the model observes and acts in
     check_policy_spaces(policy, data.get("observation_space"), data.get("action_space"), seen, task, env_kwargs)
     # HER's buffer needs the env; verbose 0: no "Wrapping the env ..." lines from models saved verbose
-    model: BaseAlgorithm = algo_class(algo).load(policy, env=seen, device="cpu", custom_objects={"verbose": 0})
+    cls = algo_class(saved_algo if backend == "sbx" else algo, backend=backend)
+    model: BaseAlgorithm = cls.load(policy, env=seen, device="cpu", custom_objects={"verbose": 0})
     norm_file = _normalization_file(policy, task)
     norm = _load_normalization(norm_file, seen)
     if residual is None:

@@ -27,6 +27,7 @@ from pathlib import Path
 
 import gymnasium as gym
 
+from .backends import configure_xla, resolve_backend, sbx_hyper, two_cpu_devices
 from .curves import last_evaluation, write_learning_curve
 from .extras import require, require_sb3, set_threads
 from .policies import algo_class
@@ -134,7 +135,8 @@ def plan_run(
     eval_every = at_least_one("eval_every", eval_every)
     episodes = eval_episodes if eval_episodes is not None else run.get("eval_episodes", 10)
     eval_episodes = at_least_one("eval_episodes", episodes)
-    plan = Plan(steps, eval_every, eval_episodes, {**cfg.get(algo, {}), **(algo_kwargs or {})}, demo_settings)
+    table = {**cfg.get("sac", {}), **cfg.get(algo, {})} if algo in ("tqc", "crossq") else cfg.get(algo, {})
+    plan = Plan(steps, eval_every, eval_episodes, {**table, **(algo_kwargs or {})}, demo_settings)
     if algo == "ppo" and "gradient_steps" in (algo_kwargs or {}):
         raise ValueError("gradient_steps is SAC's (PPO makes n_epochs passes over each rollout)")
     if algo == "ppo":
@@ -218,6 +220,8 @@ def train(
     residual_offset: float | None = None,
     residual_base: dict | None = None,
     fused_adam: bool = False,
+    backend: str = "auto",
+    overlap: bool = False,
 ) -> Path:
     """Train ``algo`` on ``task`` with the shipped hyperparameters (``algo_kwargs`` overrides some) and the
     config's env kwargs (``env_kwargs`` on top); returns the output directory (its ``summary.json`` holds the
@@ -233,21 +237,19 @@ def train(
     ``residual`` (a scale in (0, 2]) trains corrections to the scripted controller's actions instead (its own
     settings ``residual_base``, name → number), with ``residual_offset`` [m] an integrated x_d offset of at
     most that (:mod:`dlrhit_gym.envs.residual`): the actor's mean starts at zero, so the first policy is the
-    scripted controller (``residual.json`` tells evaluation).  ``fused_adam``: torch's fused Adam instead of its
-    multi-tensor one (:func:`use_adam_kernel`)."""
+    scripted controller (``residual.json`` tells evaluation).  ``fused_adam``: :func:`use_adam_kernel`; ``backend``:
+    :func:`~dlrhit_gym.rl.backends.resolve_backend`; ``overlap`` (SBX): :mod:`dlrhit_gym.rl.overlap`."""
     task = task_name(task)
-    cls = algo_class(algo, "dlrhit-gym train")
+    cls, learner = _learner(algo, backend, threads, overlap, bool(demos), residual is not None)
     _require_training_extras(progress_bar)
     say = print if verbose else (lambda *a, **k: None)
     cfg = load_config(task)
     plan = plan_run(task, cfg, algo, steps, n_envs, eval_every, eval_episodes, algo_kwargs, demos, residual is not None)
-    use_adam_kernel(plan, algo, fused_adam)
+    _fit_hyper(plan, cls, algo, learner, fused_adam)
     set_threads(threads)
     kwargs = config_env_kwargs(cfg, env_kwargs)
-    out = Path(out or Path("runs") / f"{task}-{algo}-s{seed}")
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "command.txt").write_text((command or shlex.join(["dlrhit-gym", *sys.argv[1:]])) + "\n")
-    say(_plan_text(task, algo, cfg, plan, n_envs, seed, threads, out))
+    out = _output_dir(Path(out or Path("runs") / f"{task}-{algo}-s{seed}"), command)
+    say(_plan_text(task, algo, cfg, plan, n_envs, seed, threads, out) + f"\nlearner: {learner.pop('text')}")
     residual = _residual_run(out, residual, residual_offset, residual_base, demos, algo)
     env, eval_env = _training_envs(task, n_envs, seed, kwargs, cfg, residual)
     source = (demos, demo_episodes, kwargs)
@@ -255,8 +257,46 @@ def train(
     wall = _learn(model, env, eval_env, out, plan, n_envs, progress_bar, algo, residual is not None)
     write_learning_curve(out, title=f"{algo.upper()} on {env_id(task)} (seed {seed})", wall_time_s=wall)
     run = dict(task=task, env_id=env_id(task), algo=algo, seed=seed, n_envs=n_envs, threads=threads, residual=residual)
-    _write_summary(out, run, model, plan, wall, kwargs, demo_summary)
+    _write_summary(out, run | {"learner": learner}, model, plan, wall, kwargs, demo_summary)
     return out
+
+
+def _output_dir(out: Path, command: str | None) -> Path:
+    """``out``, made, with ``command.txt`` (``command``, or this process's own command line)."""
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "command.txt").write_text((command or shlex.join(["dlrhit-gym", *sys.argv[1:]])) + "\n")
+    return out
+
+
+def _learner(algo: str, backend: str, threads, overlap: bool, demos: bool, residual: bool):
+    """The class that trains (SB3's or SBX's, with ``overlap`` :func:`~dlrhit_gym.rl.overlap.overlapped`) and
+    ``{"backend", "overlap", "text"}``: the library, and a line for the log saying which path and why."""
+    backend, why = resolve_backend(algo, backend, demos, residual)
+    if overlap and backend != "sbx":
+        raise ValueError(f"--overlap needs the SBX backend (--backend sbx, the jax extra), got {backend}")
+    xla = configure_xla(threads) if backend == "sbx" else None
+    cls = algo_class(algo, "dlrhit-gym train", backend)
+    two = two_cpu_devices() if backend == "sbx" else False  # before any JAX operation: --overlap acts on the 2nd
+    if overlap:
+        from .overlap import overlapped
+
+        cls = overlapped(cls)
+    how = "acting and learning in turn"
+    if overlap:
+        how = "acting (CPU device 1) and learning (device 0) overlapped" if two else "one CPU device: no overlap"
+    text = f"{why}; {how}" + (f"; {xla}" if xla else "")
+    return cls, {"backend": backend, "overlap": bool(overlap), "text": text}
+
+
+def _fit_hyper(plan: Plan, cls, algo: str, learner: dict, fused_adam: bool) -> None:
+    """SB3's Adam kernel (:func:`use_adam_kernel`), or the hyperparameters as SBX's ``cls`` takes them."""
+    if learner["backend"] == "sb3":
+        use_adam_kernel(plan, algo, fused_adam)
+        return
+    if fused_adam:
+        raise ValueError("--fused-adam is torch's (the SB3 backend); SBX's optimiser is optax's Adam")
+    plan.hyper, notes = sbx_hyper(cls, plan.hyper)
+    plan.notes += notes
 
 
 def _require_training_extras(progress_bar: bool) -> None:
@@ -283,6 +323,7 @@ def _write_summary(out: Path, run: dict, model, plan: Plan, wall: float, env_kwa
     """``summary.json``: the run, its steps and speed, env kwargs, notes, demonstrations, final evaluation."""
     summary = {
         **{k: run[k] for k in ("task", "env_id", "algo", "seed", "n_envs")},
+        **run["learner"],
         "steps": int(model.num_timesteps),
         "requested_steps": plan.steps,
         "wall_time_s": wall,
@@ -376,7 +417,7 @@ def _model(task: str, cls, algo: str, cfg: dict, plan: Plan, env, seed: int, out
     from stable_baselines3 import HerReplayBuffer
 
     hyper = dict(plan.hyper)
-    if algo == "sac" and "her" in cfg:
+    if algo != "ppo" and "her" in cfg:
         hyper["replay_buffer_class"] = HerReplayBuffer
         hyper["replay_buffer_kwargs"] = dict(cfg["her"])
     demos, demo_episodes, env_kwargs = source
