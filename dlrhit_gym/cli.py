@@ -172,10 +172,10 @@ def _add_identify(sub) -> argparse.ArgumentParser:
 def _add_train(sub) -> argparse.ArgumentParser:
     tp = sub.add_parser(
         "train",
-        help="train an agent with Stable-Baselines3 (needs the rl extra)",
-        description="Train SAC (SAC + HER for HandReach) or PPO on a task with the shipped hyperparameters,\n"
-        "with periodic and final evaluations, checkpoints, TensorBoard logs and a learning curve.\n"
-        "Needs the rl extra: pip install 'dlrhit-gym[rl]'.",
+        help="train an agent with Stable-Baselines3 or SBX (needs the rl extra; SBX: the jax extra)",
+        description="Train SAC (SAC + HER for HandReach), TQC, CrossQ or PPO on a task with the shipped\n"
+        "hyperparameters, with periodic and final evaluations, checkpoints, TensorBoard logs and a learning curve.\n"
+        "Needs the rl extra: pip install 'dlrhit-gym[rl]'; the faster JAX learners (SBX): 'dlrhit-gym[rl,jax]'.",
         epilog=TRAIN_EPILOG,
         formatter_class=_raw,
     )
