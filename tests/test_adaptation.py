@@ -13,6 +13,8 @@ import pytest
 import dlrhit_gym  # noqa: F401
 from dlrhit_gym import Hand
 from dlrhit_gym.envs.adaptive import settings_for
+from dlrhit_gym.envs.episodes import run_episode
+from dlrhit_gym.envs.scripted import scripted_policy
 from dlrhit_gym.rl.tasks import TEST_SEEDS
 from dlrhit_gym.sim.params import HandParams, SurfaceMount
 
@@ -88,6 +90,22 @@ def test_an_extreme_stiffness_never_makes_nan_and_ends_unstable_episodes(k):
 def test_the_oracle_table_picks_its_bin():
     table = ((0.0, {"gain": 1.0}), (800.0, {"gain": 0.6}), (6000.0, {"gain": 0.3}))
     assert [settings_for(table, k)["gain"] for k in (300.0, 800.0, 5999.0, 20_000.0)] == [1.0, 0.6, 0.6, 0.3]
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_the_press_told_a_soft_wall_overshoots_unless_its_force_loop_waits_for_x_d(seed):
+    """On a 300 N/m wall x_d needs F*·(1/K + 1/k) beyond the contact, some 5 steps at the 5 mm step limit: the
+    force loop integrating meanwhile winds up past 8 N; with ``anti_windup`` it waits and holds F*.  The
+    defaults (``wall_stiffness`` 0, ``anti_windup`` 0) are the rigid-wall press of levels 0-2."""
+    env = gym.make("DLRHit/FingerPress-v0", level=3, impedance_mode="variable_kp", surface_stiffness=(300.0, 300.0))
+    assert scripted_policy(env).series(700.0) == 700.0
+    told = {"stiffness": 700.0, "wall_stiffness": 300.0, "gain": 0.5, "approach_step": 0.005}
+    assert scripted_policy(env).configure(told).series(700.0) == pytest.approx(210.0)
+    wound, waiting = (
+        run_episode(env, scripted_policy(env).configure({**told, "anti_windup": aw}), seed) for aw in (0, 1)
+    )
+    assert wound.infos[-1]["peak_force"] > 8.0 and not wound.success
+    assert waiting.infos[-1]["peak_force"] < 8.0 and waiting.success
 
 
 def _rows() -> dict[str, dict]:

@@ -117,6 +117,12 @@ class FingerPressPolicy(ScriptedPolicy):
     contact_force = 0.3  # N: the sensed normal force that ends the approach
     gain = 0.5  # of the force error per step
     touch_depth = 1.0  # x_d goes this fraction of F*/K beyond the contact point at the touch
+    # N/m the surface is assumed to give in series with K (0: rigid, the default): x_d's depth and the force
+    # loop's step are then F*·(1/K + 1/k_wall), what two springs in series need (level 3's sprung wall)
+    wall_stiffness = 0.0
+    anti_windup = 0  # 1: the force loop integrates only once x_d has reached its target (no wind-up while
+    # x_d is still rate-limited on its way, as on a soft wall; within 1 mm, so a target outside the x_d box
+    # stops the loop); 0: every step (the default)
 
     def reset(self):
         self.contact = None
@@ -132,10 +138,14 @@ class FingerPressPolicy(ScriptedPolicy):
             if fn < self.contact_force:
                 return self.action(obs, (xd - self.approach_step * n)[None])
             self.contact = tip.copy()
-            self.depth = self.touch_depth * fs / k
-        else:
-            self.depth += self.gain * (fs - fn) / k
+            self.depth = self.touch_depth * fs / self.series(k)
+        elif not self.anti_windup or np.linalg.norm(xd - (self.contact - self.depth * n)) < 1e-3:
+            self.depth += self.gain * (fs - fn) / self.series(k)
         return self.action(obs, (self.contact - self.depth * n)[None])
+
+    def series(self, k: float) -> float:
+        """The stiffness [N/m] the press meets: ``k`` (the finger's K) in series with :attr:`wall_stiffness`."""
+        return k if self.wall_stiffness <= 0.0 else 1.0 / (1.0 / k + 1.0 / self.wall_stiffness)
 
 
 class FingerSlidePolicy(ScriptedPolicy):
