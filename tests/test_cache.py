@@ -20,7 +20,16 @@ from dlrhit_gym.cli import main
 from dlrhit_gym.sim import _numba_cache
 
 PACKAGE = Path(dlrhit_gym.__file__).resolve().parent
-OPTIONAL = {"stable_baselines3", "torch", "minari", "ray", "imageio", "tensorboard"}  # the extras' packages
+OPTIONAL = {
+    "stable_baselines3",
+    "torch",
+    "minari",
+    "ray",
+    "imageio",
+    "tensorboard",
+    "jax",
+    "sbx",
+}  # the extras' packages
 
 
 def _cached_dispatchers():

@@ -447,7 +447,7 @@ def test_compiled_functions_take_few_named_arguments():
         try:
             module = importlib.import_module(mod.name)
         except ModuleNotFoundError as e:  # a module of an optional extra (rl) that is not installed
-            assert e.name in ("stable_baselines3", "torch"), e
+            assert e.name.split(".")[0] in ("stable_baselines3", "torch", "jax", "sbx"), e
             continue
         for name, obj in vars(module).items():
             if isinstance(obj, CPUDispatcher) and obj.py_func.__module__ == mod.name:

@@ -186,8 +186,9 @@ def test_an_old_path_is_the_new_module_with_a_deprecation_warning(old, wing):
         f"    old = importlib.import_module('dlrhit_gym.{old}')\n"
         f"new = importlib.import_module('dlrhit_gym.{wing}.{old}')\n"
         "assert old is new, (old, new)\n"
-        "assert [x.category for x in w] == [DeprecationWarning], [str(x.message) for x in w]\n"
-        f"assert 'dlrhit_gym.{wing}.{old}' in str(w[0].message)\n"
+        "ours = [x for x in w if 'dlrhit_gym' in str(x.message)]  # not other packages' own warnings\n"
+        "assert [x.category for x in ours] == [DeprecationWarning], [str(x.message) for x in w]\n"
+        f"assert 'dlrhit_gym.{wing}.{old}' in str(ours[0].message)\n"
     )
     subprocess.run([sys.executable, "-c", code], check=True)
 
