@@ -66,8 +66,12 @@ def _imports(path: Path, name: str) -> set[str]:
     return found
 
 
+DATA = ("agents", "assets")  # the shipped agents and MJCF files, packages of the wheel (not of an editable install)
+
+
 def _files() -> dict[str, Path]:
-    return {_module(p): p for p in PACKAGE.rglob("*.py")}
+    files = {_module(p): p for p in PACKAGE.rglob("*.py")}
+    return {m: p for m, p in files.items() if m.split(".")[1:2] not in ([d] for d in DATA)}
 
 
 def _graph() -> dict[str, set[str]]:
@@ -179,6 +183,8 @@ def test_no_learning_function_over_60_lines():
 
 @pytest.mark.parametrize(("old", "wing"), sorted(SHIMS.items()))
 def test_an_old_path_is_the_new_module_with_a_deprecation_warning(old, wing):
+    if old == "normalization":  # SB3's statistics, subclassed: the rl extra
+        pytest.importorskip("stable_baselines3", reason="needs the rl extra")
     code = (
         "import importlib, warnings\n"
         "with warnings.catch_warnings(record=True) as w:\n"
