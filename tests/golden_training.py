@@ -58,10 +58,11 @@ def arrays(out: Path) -> dict[str, np.ndarray]:
 
 def fingerprint(out: Path) -> dict[str, dict]:
     """The SHA-256 (``digests``) and the Euclidean norm (``norms``) of every array of :func:`arrays`."""
-    found = {k: np.asarray(v, np.float64).ravel() for k, v in arrays(out).items()}
+    found = arrays(out)
+    flat = {k: np.asarray(v, np.float64).ravel() for k, v in found.items()}
     return {
-        "digests": {k: _digest(v) for k, v in arrays(out).items()},
-        "norms": {k: float(np.sqrt(v @ v)) for k, v in found.items()},
+        "digests": {k: _digest(v) for k, v in found.items()},
+        "norms": {k: float(np.sqrt(v @ v)) for k, v in flat.items()},
     }
 
 

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import os
 
-from dlrhit_gym.fingerprint import differences, fingerprint, same_platform
+from dlrhit_gym.fingerprint import differences, same_platform
 
 EPS = 2.0**-52  # float64's unit roundoff doubled: one ulp at 1.0
 GOLDEN_RTOL = 1e-6
@@ -33,6 +33,3 @@ def strict(recorded: dict | None, now: dict) -> bool:
 def platform_note(recorded: dict | None, now: dict) -> str:
     """Where the platforms differ, for a failure message."""
     return "same platform" if same_platform(recorded, now) else f"another platform ({differences(recorded, now)})"
-
-
-__all__ = ["CHAOTIC_STAT_RTOL", "EPS", "GOLDEN_RTOL", "fingerprint", "platform_note", "strict"]

@@ -348,6 +348,7 @@ def test_shipped_baseline_reproduces_its_recorded_evaluation(task, folder, capsy
     within the binomial interval of the recorded rate."""
     from dlrhit_gym.fingerprint import differences, fingerprint
     from dlrhit_gym.rl import evaluation as evaluation_module
+    from dlrhit_gym.rl.policies import Actor
 
     recorded = json.loads((resources.files("dlrhit_gym.agents") / task / folder / "evaluation.json").read_text())
     assert recorded["env_kwargs"].get("level", 0) == (int(folder.split("-")[1]) if folder else 0)
@@ -370,9 +371,12 @@ def test_shipped_baseline_reproduces_its_recorded_evaluation(task, folder, capsy
 
     def nudged(*args, **kwargs):
         actor = make_actor(*args, **kwargs)
-        act = actor._act
-        actor._act = lambda obs: (lambda a: np.nextafter(a, np.inf, dtype=a.dtype))(np.asarray(act(obs)))
-        return actor
+
+        def act(obs):
+            action = np.asarray(actor(obs))
+            return np.nextafter(action, np.inf, dtype=action.dtype)
+
+        return Actor(act, actor.reset, actor.normalization)
 
     monkeypatch.setattr(evaluation_module, "make_actor", nudged)
     moved = np.abs(np.array(_evaluate_again(argv, capsys)["episode_returns"]) - got["episode_returns"])
